@@ -1,0 +1,245 @@
+"""The N-blade rotor: state vector, pure right-hand side, fixed-azimuth-step RK4, hub loads.
+
+State vector y (length 4N + 4), all in the rotor's own (counter-clockwise) frame:
+
+    y = [β_1..β_N, ζ_1..ζ_N, β̇_1..β̇_N, ζ̇_1..ζ̇_N, ψ, λ0, λs, λc]
+
+Blade k sits at ψ_k = ψ + 2π(k−1)/N. Inputs (`RotorInputs`) are in the seed's hub-body frame
+(x forward, y right, z down); `rotor_dynamics.frames` converts from ROS frames and mirrors a
+clockwise rotor into this one.
+
+Blade pitch (seed θ, eq. 55 and C16-C17):
+    θ_k   = θ0 − A1s cos ψ_k − B1s sin ψ_k − K1 β_k − K2 ζ_k        (root pitch, published)
+    θ̇_k   = θ̇0 − (Ȧ1s + B1s Ω) cos ψ_k − (Ḃ1s − A1s Ω) sin ψ_k − K1 β̇_k − K2 ζ̇_k      (C17)
+F-P-L carries θ_k − θ_vpo on its pitch bearing, inboard of the lag hinge (C16), and the element
+angle of attack adds θ_vpo + θ_t,r (C18); L-F-P and F-L-P add θ_k + θ_t,r (eq. 55).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from . import inflow as inflow_mod
+from .airfoil import make_airfoil
+from .blade import BladeProperties, blade_properties, elements
+from .dynamics import FlapLagSystem, HingeRestraints, Motion, assemble, generalized_force, solve2
+from .kinematics import cross, dot
+from .schema import validate
+
+
+@dataclass
+class RotorInputs:
+    """Everything outside the rotor, at one instant, in hub-body axes of a ccw rotor."""
+
+    motion: Motion = field(default_factory=Motion)   # hub_offset is filled in by the rotor
+    rotor_speed: float = 27.0                         # Ω, rad/s
+    rotor_accel: float = 0.0                          # Ω̇, rad/s²
+    collective: float = 0.0                           # θ0
+    lateral_cyclic: float = 0.0                       # A1s
+    longitudinal_cyclic: float = 0.0                  # B1s
+    control_rates: np.ndarray = field(default_factory=lambda: np.zeros(3))   # (θ̇0, Ȧ1s, Ḃ1s)
+    control_accels: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (θ̈0, Ä1s, B̈1s)
+    wind: np.ndarray = field(default_factory=lambda: np.zeros(3))            # air velocity
+
+
+@dataclass
+class HubLoads:
+    """Loads the blades put on the hub, about the hub centre, seed hub-body axes (z down)."""
+
+    force: np.ndarray
+    moment: np.ndarray
+    aero_force: np.ndarray
+    aero_moment: np.ndarray
+    thrust: float   # aerodynamic + inertial, along the shaft, positive up (−F_z)
+    torque: float   # about the shaft, positive when the rotor absorbs power (+M_z for ccw)
+    power: float    # torque · Ω
+
+
+@dataclass
+class Evaluation:
+    """One right-hand-side evaluation, kept for loads and diagnostics."""
+
+    system: FlapLagSystem
+    accel: np.ndarray          # (N, 2) β̈, ζ̈
+    pitch: np.ndarray          # (N,) θ_k root pitch
+    pitch_rate: np.ndarray
+    azimuths: np.ndarray
+    element_force: np.ndarray  # (N, n, 3) aerodynamic force per element
+    element_pos: np.ndarray    # (N, n, 3)
+    alpha: np.ndarray          # (N, n) angle of attack
+    mach: np.ndarray
+    q_aero: np.ndarray         # (N, 2)
+    coeffs: np.ndarray         # (C_T, C_s, C_c) aerodynamic
+    lam_dot: np.ndarray
+    mu: float
+    lam_free: float
+
+
+class Rotor:
+    """One articulated rotor built from a validated parameter dict (see `schema`)."""
+
+    def __init__(self, params: Mapping[str, Any] | None = None) -> None:
+        p = validate(params or {})
+        self.params = p
+        self.sequence: str = p["hinge_sequence"]
+        self.N: int = p["num_blades"]
+        self.props: BladeProperties = blade_properties(p)
+        self.elem = elements(p, self.props)
+        self.airfoil = make_airfoil(p)
+        self.restraints = HingeRestraints(p["flap_spring"], p["lag_spring"], p["flap_damper"], p["lag_damper"])
+        self.blade_offsets = 2.0 * math.pi * np.arange(self.N) / self.N
+        self.R = p["radius"]
+        self.area = math.pi * self.R**2
+        self.hub_offset = np.zeros(3)  # l = (l_x, l_y, l_z), set by the frames layer
+
+    # -- state --------------------------------------------------------------------------
+    @property
+    def size(self) -> int:
+        return 4 * self.N + 4
+
+    def split(self, y: np.ndarray):
+        N = self.N
+        return y[:N], y[N:2 * N], y[2 * N:3 * N], y[3 * N:4 * N], y[4 * N], y[4 * N + 1:]
+
+    def initial_state(self, azimuth: float = 0.0) -> np.ndarray:
+        y = np.zeros(self.size)
+        y[4 * self.N] = azimuth
+        y[4 * self.N + 1] = self.params["inflow_ratio"]
+        return y
+
+    # -- pitch (eq. 55, C16-C17) ----------------------------------------------------------
+    def pitch(self, psi_k, beta, zeta, beta_d, zeta_d, u: RotorInputs):
+        K1, K2 = self.params["pitch_flap_coupling"], self.params["pitch_lag_coupling"]
+        Om, Omd = u.rotor_speed, u.rotor_accel
+        A, B = u.lateral_cyclic, u.longitudinal_cyclic
+        dt0, dA, dB = u.control_rates
+        ddt0, ddA, ddB = u.control_accels
+        c, s = np.cos(psi_k), np.sin(psi_k)
+        theta = u.collective - A * c - B * s - K1 * beta - K2 * zeta
+        theta_d = dt0 - (dA + B * Om) * c - (dB - A * Om) * s - K1 * beta_d - K2 * zeta_d
+        theta_dd_c = ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om**2) * c - (ddB - 2 * dA * Om - A * Omd - B * Om**2) * s
+        return theta, theta_d, theta_dd_c
+
+    # -- right-hand side ------------------------------------------------------------------
+    def evaluate(self, y: np.ndarray, u: RotorInputs) -> Evaluation:
+        p = self.params
+        beta, zeta, beta_d, zeta_d, psi, lam = self.split(y)
+        psi_k = psi + self.blade_offsets
+        theta, theta_d, theta_dd_c = self.pitch(psi_k, beta, zeta, beta_d, zeta_d, u)
+        fpl = self.sequence == "FPL"
+        vpo = p["lag_hinge_pitch_offset"]
+        motion = replace(u.motion, hub_offset=self.hub_offset)
+        sysm = assemble(self.sequence, self.props, self.restraints, motion, psi_k, u.rotor_speed, u.rotor_accel,
+                        beta, zeta, beta_d, zeta_d,
+                        theta - vpo if fpl else None, theta_d if fpl else None, theta_dd_c if fpl else None,
+                        p["pitch_flap_coupling"], p["pitch_lag_coupling"])
+        ob = sysm.outboard
+        Om = u.rotor_speed
+        OmR = max(abs(Om) * self.R, 1e-6)
+        # Free stream at the hub centre, relative to the air (hub-body axes).
+        v_hub = motion.velocity + cross(motion.omega, self.hub_offset) - u.wind
+        mu = math.hypot(v_hub[0], v_hub[1]) / OmR
+        lam_free = -v_hub[2] / OmR
+
+        el = self.elem
+        rho_e = el.rho
+        pos = ob.origin[:, None, :] + rho_e[None, :, None] * ob.span[:, None, :]
+        rho_air = p["air_density"]
+        if rho_air > 0.0 and Om != 0.0:
+            vel = ob.point_velocity(np.broadcast_to(rho_e, (self.N, rho_e.size))) \
+                + motion.velocity + cross(motion.omega, self.hub_offset + pos)
+            xr = el.r / self.R
+            lam_i = lam[0] + xr[None, :] * (lam[1] * np.sin(psi_k)[:, None] + lam[2] * np.cos(psi_k)[:, None])
+            air = u.wind[None, None, :] + (OmR * lam_i)[..., None] * np.array([0.0, 0.0, 1.0])
+            rel = vel - air                                   # blade relative to the air
+            tx, nz = ob.axes[0][:, None, :], ob.axes[2][:, None, :]
+            uT, uP = dot(rel, tx), dot(rel, nz)               # eqs. 54, C11
+            U2 = uT * uT + uP * uP
+            U = np.sqrt(U2)
+            phi = np.arctan2(uP, uT)                          # eq. 49d, all four quadrants
+            pitch_out = (np.full(self.N, vpo) if fpl else theta)[:, None]
+            alpha = phi + pitch_out + el.twist[None, :]       # eqs. 55, C18
+            mach = U / p["speed_of_sound"]
+            cl, cd = self.airfoil.coefficients(alpha, mach)
+            qdyn = 0.5 * rho_air * p["chord"] * el.width[None, :] * U        # ½ρU²c dr / U
+            dL = qdyn * cl * el.lifting[None, :]
+            dD = qdyn * cd
+            # F = −dD1 t − dL1 n with dD1 = dD cos φ − dL sin φ, dL1 = dL cos φ + dD sin φ (48, 50, C7),
+            # written with U cos φ = u_T, U sin φ = u_P so that U = 0 is harmless.
+            D1 = dD * uT - dL * uP
+            L1 = dL * uT + dD * uP
+            force = -D1[..., None] * tx - L1[..., None] * nz
+        else:
+            force = np.zeros_like(pos)
+            alpha = np.zeros(pos.shape[:2])
+            mach = np.zeros(pos.shape[:2])
+        q_aero = generalized_force(ob, force, rho_e)          # eqs. 39b-c → 52-53, C9-C10, C14-C15
+        acc = solve2(sysm.mass_matrix, sysm.rhs + q_aero)
+
+        # Inflow forcing from the aerodynamic thrust (−z) and its first harmonics.
+        norm = rho_air * self.area * OmR**2 if rho_air > 0.0 else 1.0
+        dT = -force[..., 2]
+        xr = el.r / self.R
+        CT = dT.sum() / norm
+        Cs = (dT * xr[None, :] * np.sin(psi_k)[:, None]).sum() / norm
+        Cc = (dT * xr[None, :] * np.cos(psi_k)[:, None]).sum() / norm
+        coeffs = np.array([CT, Cs, Cc])
+        model = p["inflow_model"] if rho_air > 0.0 else "prescribed"
+        lam_dot = inflow_mod.inflow_rates(model, lam, coeffs, mu, lam_free, abs(Om))
+        return Evaluation(sysm, acc, theta, theta_d, psi_k, force, pos, alpha, mach, q_aero, coeffs, lam_dot, mu, lam_free)
+
+    def derivatives(self, y: np.ndarray, u: RotorInputs) -> np.ndarray:
+        """dy/dt: the pure right-hand side (no state is kept between calls)."""
+        return self._pack(y, self.evaluate(y, u), u)
+
+    def _pack(self, y, ev: Evaluation, u: RotorInputs) -> np.ndarray:
+        N = self.N
+        dy = np.empty_like(y)
+        dy[:2 * N] = y[2 * N:4 * N]
+        dy[2 * N:3 * N] = ev.accel[:, 0]
+        dy[3 * N:4 * N] = ev.accel[:, 1]
+        dy[4 * N] = u.rotor_speed
+        dy[4 * N + 1:] = ev.lam_dot
+        return dy
+
+    # -- integrator -----------------------------------------------------------------------
+    def time_step(self, rotor_speed: float) -> float:
+        """dt for one azimuth step (a 5 ms cap keeps a stopped rotor integrable)."""
+        step = self.params["azimuth_step"]
+        return step / abs(rotor_speed) if abs(rotor_speed) > step / 0.005 else 0.005
+
+    def step(self, y: np.ndarray, t: float, dt: float, inputs: Callable[[float], RotorInputs]) -> np.ndarray:
+        """One classical RK4 step from t to t + dt, inputs sampled at t, t + dt/2, t + dt."""
+        u0, um, u1 = inputs(t), inputs(t + 0.5 * dt), inputs(t + dt)
+        k1 = self.derivatives(y, u0)
+        k2 = self.derivatives(y + 0.5 * dt * k1, um)
+        k3 = self.derivatives(y + 0.5 * dt * k2, um)
+        k4 = self.derivatives(y + dt * k3, u1)
+        y_new = y + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        y_new[4 * self.N] %= 2.0 * math.pi
+        return y_new
+
+    # -- hub loads ------------------------------------------------------------------------
+    def hub_loads(self, y: np.ndarray, u: RotorInputs, ev: Evaluation | None = None) -> HubLoads:
+        """Newton-Euler per blade: F = Σ(dF_aero + dm g − dm a), M = Σ r × (…) about the hub centre."""
+        ev = self.evaluate(y, u) if ev is None else ev
+        s = ev.system
+        qdd = {"beta": ev.accel[:, 0], "zeta": ev.accel[:, 1]}
+        force = ev.element_force.sum(axis=(0, 1))
+        moment = cross(ev.element_pos, ev.element_force).sum(axis=(0, 1))
+        aero_f, aero_m = force.copy(), moment.copy()
+        for body, (B0, B1), jac, mass in ((s.outboard, s.bias_out, s.coupled_out, self.props.outer),
+                                          (s.inboard, s.bias_in, s.inboard.jac, self.props.inner)):
+            X0, X1 = B0.copy(), B1.copy()  # a − g = bias + Σ Ĵ q̈
+            for name, (J0, J1) in jac.items():
+                if name in qdd:
+                    X0 += J0 * qdd[name][:, None]
+                    X1 += J1 * qdd[name][:, None]
+            o, uu = body.origin, body.span
+            force = force - (mass.m * X0 + mass.M * X1).sum(0)
+            moment = moment - (mass.m * cross(o, X0) + mass.M * (cross(o, X1) + cross(uu, X0)) + mass.I * cross(uu, X1)).sum(0)
+        torque = float(moment[2])
+        return HubLoads(force, moment, aero_f, aero_m, float(-force[2]), torque, torque * u.rotor_speed)
