@@ -30,6 +30,7 @@ __all__ = [
     "lfp_colocated_33_34",
     "flp_no_aircraft_35_36",
     "flap_only_37",
+    "beta_ddot_lag_locked",
     "ERRATA",
 ]
 
@@ -68,9 +69,14 @@ def _unpack(p: dict, s: dict) -> _V:
     return v
 
 
-def _fix(key: str, printed, corrected_value, corrected: bool):
-    """Return the corrected value of erratum `key` when corrected=True, else the printed one."""
-    return corrected_value if corrected else printed
+def _fix(key: str, printed, corrected_value, corrected):
+    """Return the corrected value of erratum `key` when corrected=True (or when `corrected` is a
+    collection of erratum keys containing `key`, a diagnostic use), else the printed one."""
+    if corrected is True:
+        return corrected_value
+    if corrected is False or corrected is None:
+        return printed
+    return corrected_value if key in corrected else printed
 
 
 def _springs(v: _V):
@@ -362,7 +368,8 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     # eq. 30: - a_y sin psi [-m_zeta De sin beta + M_zeta (sin theta cos beta sin zeta - sin beta cos zeta)]
     rhs -= v.ay * sp * (-m * de * sb + M * (st * cb * sz - sb * cz))
     # eq. 30: + a_z [-m_zeta De cos beta + M_zeta (sin theta sin beta sin zeta + cos beta cos zeta)]
-    rhs += v.az * (-m * de * cb + M * (st * sb * sz + cb * cz))
+    # SUSPECT: -m_zeta De cos beta (erratum E10: +m_zeta De cos beta, cf. E1)
+    rhs += v.az * (_fix('E10', -1.0, +1.0, corrected) * m * de * cb + M * (st * sb * sz + cb * cz))
     P1 = q * sp * cb - p * cp * cb             # (q sin psi cos beta - p cos psi cos beta)
     P2 = q * sp * sb - p * cp * sb + r * cb    # (q sin psi sin beta - p cos psi sin beta + r cos beta)
     P3 = q * cp + p * sp                       # (q cos psi + p sin psi)
@@ -372,20 +379,22 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     #           x [M_zeta De sin zeta (1 - 2 cos^2 beta) + 2 M_zeta De sin beta cos beta cos zeta sin theta
     #           + I_zeta sin zeta cos zeta cos^2 theta]     (closing brace of the group not printed)
     rhs -= 2 * zd * (-P2 * I * st * ct * sz * cz
-                     + P1 * ct * cz * (M * de - I * cz)
+                     + P1 * ct * cz * _fix('E16', M * de - I * cz, -(M * de + I * cz), corrected)
                      + r * sb * ct * cz * (M * de + I * cz)
-                     + P3 * (M * de * sz * (1 - 2 * cb ** 2) + 2 * M * de * sb * cb * cz * st + I * sz * cz * ct ** 2))
+                     + P3 * (M * de * sz * _fix('E17', 1 - 2 * cb ** 2, 1.0, corrected)
+                             + _fix('E22', 1.0, 0.0, corrected) * 2 * M * de * sb * cb * cz * st
+                             + I * sz * cz * ct ** 2))
     # eq. 30: - 2 theta_dot { (q sin psi sin beta - p cos psi sin beta + r cos beta) I_zeta sin^2 theta sin^2 zeta
     #           + (q sin psi cos beta - p cos psi cos beta) sin theta sin zeta (-M_zeta De + I_zeta cos zeta)
     #           - r sin theta sin zeta sin beta (M_zeta De + I_zeta cos zeta)
     #           + (q cos psi + p sin psi) sin zeta cos theta (2 M_zeta De sin beta cos beta - I_zeta sin zeta sin theta) }
     rhs -= 2 * thd * (P2 * I * st ** 2 * sz ** 2
-                      + P1 * st * sz * (-M * de + I * cz)
+                      + P1 * st * sz * (_fix('E19', -1.0, +1.0, corrected) * M * de + I * cz)
                       - r * st * sz * sb * (M * de + I * cz)
-                      + P3 * sz * ct * (2 * M * de * sb * cb - I * sz * st))
+                      + P3 * sz * ct * (_fix('E20', 1.0, 0.0, corrected) * 2 * M * de * sb * cb - I * sz * st))
     # eq. 30: - 2 beta_dot (q cos psi + p sin psi)[2 M_zeta De sin theta sin zeta cos^2 beta
     #           - 2 De sin beta cos beta (M_zeta cos zeta + m_zeta De)]
-    rhs -= 2 * bd * P3 * (2 * M * de * st * sz * cb ** 2 - 2 * de * sb * cb * (M * cz + m * de))
+    rhs -= _fix('E18', 1.0, 0.0, corrected) * 2 * bd * P3 * (2 * M * de * st * sz * cb ** 2 - 2 * de * sb * cb * (M * cz + m * de))
     # eq. 30: - 2 Omega { sin theta sin zeta (-p cos psi sin beta + q sin psi sin beta + r cos beta)
     #           x [M_zeta e_beta + I_zeta (sin beta sin zeta sin theta + cos beta cos zeta)]
     #           - sin theta sin zeta cos beta M_zeta De (-p cos psi sin beta + q sin psi sin beta - r cos beta)
@@ -396,11 +405,14 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     #           x [-M_zeta De cos beta + I_zeta (sin theta sin zeta sin beta + cos zeta cos beta)] }
     Rb = e + de * cb
     rhs -= 2 * W * (st * sz * (-p * cp * sb + q * sp * sb + r * cb) * (M * e + I * (sb * sz * st + cb * cz))
-                    - st * sz * cb * M * de * (-p * cp * sb + q * sp * sb - r * cb)
+                    + _fix('E21', -(-p * cp * sb + q * sp * sb - r * cb), +(-p * cp * sb + q * sp * sb + r * cb), corrected)
+                    * st * sz * cb * M * de
                     - (p * cp * cb - q * sp * cb + r * sb) * (M * cz * Rb + M * de * sb * st * sz
                                                               + I * cz * (cb * cz + sb * sz * st))
-                    + (p * cp * cb - q * sp * cb - r * sb) * (m * de * Rb + M * de * cb * cz)
-                    - ct * sz * (p * sp + q * cp) * (-M * de * cb + I * (st * sz * sb + cz * cb)))
+                    + _fix('E14', (p * cp * cb - q * sp * cb - r * sb), -(p * cp * cb - q * sp * cb + r * sb), corrected)
+                    * (m * de * Rb + M * de * cb * cz)
+                    - ct * sz * (p * sp + q * cp) * (_fix('E15', -1.0, +1.0, corrected) * M * de * cb
+                                                     + I * (st * sz * sb + cz * cb)))
     # OCR: \dot{\lambda}_z is l_z, \dot{L}_y is l_y, \dot{L}_x is l_x (DESIGN.md section 7)
     Lz = -v.lz + de * sb                       # (-l_z + De sin beta)
     Ly = v.ly + Rb * sp                        # [l_y + (e_beta + De cos beta) sin psi]
@@ -408,7 +420,9 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     Z1 = qd + p * r; Z2 = pd - q * r; Z3 = p ** 2 + q ** 2
     # eq. 30: + [(q_dot + pr) cos psi sin beta + (p_dot - qr) sin psi sin beta - (p^2 + q^2) cos beta]
     #         x { m_zeta De (-l_z + De sin beta) - M_zeta De (cos beta sin zeta sin theta - cos zeta sin beta) }
-    rhs += (Z1 * cp * sb + Z2 * sp * sb - Z3 * cb) * (m * de * Lz - M * de * (cb * sz * st - cz * sb))
+    # SUSPECT: -(p^2 + q^2) cos beta (erratum E11: +, cf. E2)
+    rhs += (Z1 * cp * sb + Z2 * sp * sb + _fix('E11', -1.0, +1.0, corrected) * Z3 * cb) \
+        * (m * de * Lz - M * de * (cb * sz * st - cz * sb))
     # eq. 30: + [(q_dot + pr) cos psi sin beta + (p_dot - qr) sin psi sin beta + (p^2 + q^2) cos beta]
     #         x { M_zeta cos zeta (-l_z + De sin beta) + I_zeta cos zeta (cos zeta sin beta - sin zeta sin theta cos beta) }
     rhs += (Z1 * cp * sb + Z2 * sp * sb + Z3 * cb) * (M * cz * Lz + I * cz * (cz * sb - sz * st * cb))
@@ -419,7 +433,9 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     Cb = cp * ct * sz - sp * (cb * cz + sb * st * sz)   # [cos psi cos theta sin zeta - sin psi (cos beta cos zeta + sin beta sin theta sin zeta)]
     # eq. 30: - [(r_dot - qp) cos psi sin beta - (p^2 + r^2) sin psi sin beta - (p_dot + qr) cos beta]
     #         x { M_zeta De [cos psi cos theta sin zeta - sin psi (...)] - m_zeta De (e_beta + De cos beta) sin psi }
-    rhs -= (Y1 * cp * sb - Y2 * sp * sb - Y3 * cb) * (M * de * Cb - m * de * Rb * sp)
+    # SUSPECT: -(p_dot + qr) cos beta (erratum E12: +, cf. E3)
+    rhs -= (Y1 * cp * sb - Y2 * sp * sb + _fix('E12', -1.0, +1.0, corrected) * Y3 * cb) \
+        * (M * de * Cb - m * de * Rb * sp)
     # eq. 30: - [(r_dot - pq) cos psi sin beta - (p^2 + r^2) sin psi sin beta + (p_dot + qr) cos beta]
     #         x { -L_y m_zeta De - M_zeta cos zeta [L_y + (e_beta + De cos beta) sin psi] + I_zeta cos zeta [...] }
     rhs -= (Y1 * cp * sb - Y2 * sp * sb + Y3 * cb) * (-v.ly * m * de - M * cz * Ly + I * cz * Cb)
@@ -430,7 +446,9 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     Cx = sp * ct * sz + cp * (cb * cz + sb * st * sz)   # [sin psi cos theta sin zeta + cos psi (cos beta cos zeta + sin beta sin theta sin zeta)]
     # eq. 30: + [(q^2 + r^2) cos psi sin beta + (pq + r_dot) sin psi sin beta + (q_dot - pr) cos beta]
     #         x { m_zeta De [L_x - (e_beta + De cos beta) cos psi] - M_zeta De [...] }
-    rhs += (X1 * cp * sb + X2 * sp * sb + X3 * cb) * (m * de * Lx - M * de * Cx)
+    # SUSPECT: +(q_dot - pr) cos beta (erratum E13: -, cf. E4)
+    rhs += (X1 * cp * sb + X2 * sp * sb + _fix('E13', +1.0, -1.0, corrected) * X3 * cb) \
+        * (m * de * Lx - M * de * Cx)
     # eq. 30: + [(q^2 + r^2) cos psi sin beta + (pq + r_dot) sin psi sin beta - (q_dot - pr) cos beta]
     #         x { M_zeta cos zeta [L_x - (e_beta + De cos beta) cos psi] - I_zeta cos zeta [...] }
     rhs += (X1 * cp * sb + X2 * sp * sb - X3 * cb) * (M * cz * Lx - I * cz * Cx)
@@ -533,7 +551,8 @@ def _flp_flap_rhs(v: _V, corrected: bool):
     # eq. 32: - sin beta (M_zeta cos zeta + De m_zeta)(a_x cos psi - a_y sin psi)
     rhs -= sb * (M * cz + de * m) * (v.ax * cp - v.ay * sp)
     # eq. 32: + cos beta (M_zeta cos zeta - De m_zeta) a_z
-    rhs += cb * (M * cz - de * m) * v.az
+    # SUSPECT: sign of De m_zeta (erratum E1: + De m_zeta, as in the a_x, a_y term and eq. 47)
+    rhs += cb * (M * cz + _fix('E1', -1.0, +1.0, corrected) * de * m) * v.az
     # eq. 32: - 2 zeta_dot { cos zeta [cos beta (q sin psi - p cos psi)] x (M_zeta De - I_zeta cos zeta)
     #         + r sin beta (M_zeta De + I_zeta cos zeta) } + sin zeta (q cos psi + p sin psi)[M_zeta De (1 - 2cos^2 beta) + I_zeta cos zeta]
     # OCR: layout garble of the bracket structure.  The last product has the dimension of
@@ -542,28 +561,43 @@ def _flp_flap_rhs(v: _V, corrected: bool):
     #      -2 zeta_dot { cos zeta [cos beta (q sin psi - p cos psi)(M De - I cos zeta) + r sin beta (M De + I cos zeta)]
     #                    + sin zeta (q cos psi + p sin psi)[M De (1 - 2cos^2 beta) + I cos zeta] }
     P3 = q * cp + p * sp
-    rhs -= 2 * zd * (cz * (cb * (q * sp - p * cp) * (M * de - I * cz) + r * sb * (M * de + I * cz))
-                     + sz * P3 * (M * de * (1 - 2 * cb ** 2) + I * cz))
+    # SUSPECT: (M_zeta De - I_zeta cos zeta) in the first product (erratum E7: -(M_zeta De + I_zeta cos zeta))
+    # SUSPECT: M_zeta De (1 - 2cos^2 beta) in the last product (erratum E8: M_zeta De)
+    rhs -= 2 * zd * (cz * (cb * (q * sp - p * cp) * (_fix('E7', M * de - I * cz, -(M * de + I * cz), corrected))
+                           + r * sb * (M * de + I * cz))
+                     + sz * P3 * (_fix('E8', M * de * (1 - 2 * cb ** 2), M * de, corrected) + I * cz))
     # eq. 32: + 2 beta_dot (q cos psi + p sin psi)(M_zeta cos zeta + m_zeta De) De sin 2beta
-    rhs += 2 * bd * P3 * (M * cz + m * de) * de * sin(2 * v.b)
+    # SUSPECT: the whole term (erratum E9: no beta_dot x body-rate term exists in the flap equation,
+    #          since (w x dr/dbeta) . dr/dbeta = 0; the term must be deleted)
+    rhs += _fix('E9', 1.0, 0.0, corrected) * 2 * bd * P3 * (M * cz + m * de) * de * sin(2 * v.b)
     # eq. 32: + 2 Omega { cos zeta (p cos psi cos beta - q sin psi cos beta + r sin beta)
     #         x [M_zeta (e_beta + De cos beta) + I_zeta cos beta cos zeta] + sin zeta (p sin psi + q cos psi)
     #         x [-M_zeta De cos beta + I_zeta cos zeta cos beta]
     #         - (p cos psi cos beta - q sin psi cos beta - r sin beta) x [m_zeta De (e_beta + De cos beta) + M_zeta De cos beta cos zeta] }
+    # SUSPECT: [-M_zeta De cos beta + ...] (erratum E5: +M_zeta De cos beta)
+    # SUSPECT: -(p cos psi cos beta - q sin psi cos beta - r sin beta)[m De (...) + ...]
+    #          (erratum E6: +(p cos psi cos beta - q sin psi cos beta + r sin beta), i.e. the same
+    #           rate combination as the first product; the r-part is unchanged)
+    last = _fix('E6', -(p * cp * cb - q * sp * cb - r * sb), +(p * cp * cb - q * sp * cb + r * sb), corrected) \
+        * (m * de * Rb + M * de * cb * cz)
     rhs += 2 * W * (cz * (p * cp * cb - q * sp * cb + r * sb) * (M * Rb + I * cb * cz)
-                    + sz * (p * sp + q * cp) * (-M * de * cb + I * cz * cb)
-                    - (p * cp * cb - q * sp * cb - r * sb) * (m * de * Rb + M * de * cb * cz))
+                    + sz * (p * sp + q * cp) * (_fix('E5', -1.0, +1.0, corrected) * M * de * cb + I * cz * cb)
+                    + last)
     Z1 = qd + p * r; Z2 = pd - q * r; Z3 = p ** 2 + q ** 2
     # eq. 32: + [(q_dot + pr) cos psi sin beta + (p_dot - qr) sin psi sin beta - (p^2 + q^2) cos beta] De
     #         x [m_zeta (-l_z + De sin beta) + M_zeta cos zeta sin beta]
-    rhs += (Z1 * cp * sb + Z2 * sp * sb - Z3 * cb) * de * (m * (-v.lz + de * sb) + M * cz * sb)
+    # SUSPECT: -(p^2 + q^2) cos beta (erratum E2: +, as in the next line, eq. 37 and A4)
+    rhs += (Z1 * cp * sb + Z2 * sp * sb + _fix('E2', -1.0, +1.0, corrected) * Z3 * cb) \
+        * de * (m * (-v.lz + de * sb) + M * cz * sb)
     # eq. 32: + [(q_dot + pr) cos psi sin beta + (p_dot - qr) sin psi sin beta + (p^2 + q^2) cos beta] cos zeta
     #         x [M_zeta (-l_z + De sin beta) + I_zeta cos zeta sin beta]
     rhs += (Z1 * cp * sb + Z2 * sp * sb + Z3 * cb) * cz * (M * (-v.lz + de * sb) + I * cz * sb)
     Y1 = rd - q * p; Y2 = p ** 2 + r ** 2; Y3 = pd + q * r
     # eq. 32: - [(r_dot - qp) cos psi sin beta - (p^2 + r^2) sin psi sin beta - (p_dot + qr) cos beta] De
     #         x [M_zeta (cos psi sin zeta - sin psi cos beta cos zeta) - m_zeta (e_beta + De cos beta) sin psi]
-    rhs -= (Y1 * cp * sb - Y2 * sp * sb - Y3 * cb) * de * (M * (cp * sz - sp * cb * cz) - m * Rb * sp)
+    # SUSPECT: -(p_dot + qr) cos beta (erratum E3: +, as in the next line, eq. 37 and A4)
+    rhs -= (Y1 * cp * sb - Y2 * sp * sb + _fix('E3', -1.0, +1.0, corrected) * Y3 * cb) \
+        * de * (M * (cp * sz - sp * cb * cz) - m * Rb * sp)
     # eq. 32: - [(r_dot - qp) cos psi sin beta - (p^2 + r^2) sin psi sin beta + (p_dot + qr) cos beta]
     #         x { -l_y m_zeta De - M_zeta cos zeta [l_y + (e_beta + De cos beta) sin psi]
     #         + I_zeta cos zeta [cos psi sin zeta - sin psi cos beta cos zeta] }
@@ -572,7 +606,9 @@ def _flp_flap_rhs(v: _V, corrected: bool):
     X1 = q ** 2 + r ** 2; X2 = p * q + rd; X3 = qd - p * r
     # eq. 32: + [(q^2 + r^2) cos psi sin beta + (pq + r_dot) sin psi sin beta + (q_dot - pr) cos beta] De
     #         x { m_zeta [l_x - (e_beta + De cos beta) cos psi] - M_zeta [sin psi sin zeta + cos psi cos beta cos zeta] }
-    rhs += (X1 * cp * sb + X2 * sp * sb + X3 * cb) * de * (m * (v.lx - Rb * cp) - M * (sp * sz + cp * cb * cz))
+    # SUSPECT: +(q_dot - pr) cos beta (erratum E4: -, as in the next line, eq. 37 and A4)
+    rhs += (X1 * cp * sb + X2 * sp * sb + _fix('E4', +1.0, -1.0, corrected) * X3 * cb) \
+        * de * (m * (v.lx - Rb * cp) - M * (sp * sz + cp * cb * cz))
     # eq. 32: + [(q^2 + r^2) cos psi sin beta + (pq + r_dot) sin psi sin beta - (q_dot - pr) cos beta] cos zeta
     #         x { M_zeta [l_x - (e_beta + De cos beta) cos psi] - I_zeta [sin psi sin zeta + cos psi cos beta cos zeta] }
     #         + Q_beta3
@@ -727,3 +763,25 @@ def flap_only_37(sequence: str, p: dict, s: dict, corrected: bool = False) -> tu
     #         x [M_beta (l_x - e_beta cos psi) - I_beta cos psi cos beta] + Q_beta
     t += ((q ** 2 + r ** 2) * cp * sb + (p_ * q + rd) * sp * sb - (qd - p_ * r) * cb) * (M * (v.lx - e * cp) - I * cp * cb)
     return float((t + Qb) / I), 0.0
+
+
+def beta_ddot_lag_locked(sequence: str, p: dict, s: dict, corrected: bool = False) -> float:
+    """Flapping acceleration from the full flap equation (27, 30 + A4 or 32 + A4) of `sequence`
+    with the lead-lag degree of freedom removed: zeta = zeta_dot = zeta_ddot = 0 (for F-P-L,
+    theta_ddot = theta_dd_c - K1 beta_ddot).  Used to check eq. 37."""
+    s0 = dict(s, zeta=0.0, zeta_d=0.0)
+    v = _unpack(p, s0)
+    seq = sequence.upper().replace("-", "")
+    if seq == "LFP":
+        Qb, _ = _lfp_Q(v, corrected)
+        return float(_lfp_flap(v, corrected, Qb))
+    if seq == "FPL":
+        Qb, _ = _fpl_Q(v, corrected)
+        R30, c_zdd, c_thdd, lhs30 = _fpl_flap_rhs(v, corrected)
+        R30 += _A4(v, corrected)
+        return float((R30 + Qb + c_thdd * v.thdd_c) / (lhs30 + v.I_de + c_thdd * v.K1))
+    if seq == "FLP":
+        Qb, _ = _flp_Q(v, corrected)
+        R32, lhs = _flp_flap_rhs(v, corrected)
+        return float((R32 + _A4(v, corrected) + Qb) / (lhs + v.I_de))
+    raise ValueError(f"unknown hinge sequence {sequence!r}")

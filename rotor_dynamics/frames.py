@@ -1,0 +1,95 @@
+"""Every frame conversion between ROS (REP-103/REP-145) and the seed's hub-body frame.
+
+ROS side: base frame x forward, y left, z up (FLU); world ENU; IMU linear_acceleration is the
+specific force f = a − g (reads +g up at rest). Seed side (NASA TM-100023 fig. 5): body axes
+x forward, y right, z down (FRD), and the hub-body frame is the body frame turned by the shaft
+tilt, v_hub = T_ji v_body with T_ji = T_j T_i (eq. 4a):
+
+    T_i = [[cos i, 0, sin i], [0, 1, 0], [−sin i, 0, cos i]]   (i > 0: shaft top tilted forward)
+    T_j = [[1, 0, 0], [0, cos j, sin j], [0, −sin j, cos j]]   (j > 0: shaft top tilted right)
+
+The published hub frame (`hub_frame_id`) is the hub-body frame with y and z reversed: x forward,
+y left, z up along the shaft.
+
+A clockwise rotor is computed as the mirror image (y → −y) of a counter-clockwise one: polar
+vectors (positions, velocities, accelerations, forces) v → M v and axial vectors (rates,
+moments) ω → −M ω, with M = diag(1, −1, 1) in hub-body axes. Lateral cyclic changes sign in the
+mirror so that the same `lateral_cyclic` tilts either rotor's disc the same way in the aircraft.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])   # also hub-body (z down) <-> published hub frame (z up)
+MIRROR = np.diag([1.0, -1.0, 1.0])
+
+
+def shaft_transform(tilt_forward: float, tilt_lateral: float) -> np.ndarray:
+    """T_ji = T_j T_i: body FRD components -> hub-body components (eq. 4a)."""
+    ci, si = math.cos(tilt_forward), math.sin(tilt_forward)
+    cj, sj = math.cos(tilt_lateral), math.sin(tilt_lateral)
+    Ti = np.array([[ci, 0.0, si], [0.0, 1.0, 0.0], [-si, 0.0, ci]])
+    Tj = np.array([[1.0, 0.0, 0.0], [0.0, cj, sj], [0.0, -sj, cj]])
+    return Tj @ Ti
+
+
+def gravity_components(theta_a: float, phi_a: float, g: float, tilt_forward: float) -> np.ndarray:
+    """g (A1, A2, A3) of eqs. 41-42 from the body pitch θ_a and roll φ_a (lateral tilt zero)."""
+    i = tilt_forward
+    return g * np.array([
+        math.sin(i) * math.cos(phi_a) * math.cos(theta_a) - math.cos(i) * math.sin(theta_a),
+        math.sin(phi_a) * math.cos(theta_a),
+        math.cos(i) * math.cos(phi_a) * math.cos(theta_a) + math.sin(i) * math.sin(theta_a),
+    ])
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (x, y, z, w): body (FLU) components -> world (ENU)."""
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class HubFrame:
+    """Converts ROS base-frame (FLU) vectors to the rotor's computational hub-body frame and back."""
+
+    def __init__(self, tilt_forward: float, tilt_lateral: float, clockwise: bool) -> None:
+        self.T = shaft_transform(tilt_forward, tilt_lateral) @ FLU_TO_FRD   # FLU -> hub-body
+        self.clockwise = clockwise
+        self.M = MIRROR if clockwise else np.eye(3)
+
+    # ROS base (FLU) -> computational hub-body (mirrored for cw)
+    def polar(self, v_flu) -> np.ndarray:
+        return self.M @ (self.T @ np.asarray(v_flu, float))
+
+    def axial(self, w_flu) -> np.ndarray:
+        w = self.T @ np.asarray(w_flu, float)
+        return -(self.M @ w) if self.clockwise else w
+
+    def lateral_cyclic(self, a1s: float) -> float:
+        return -a1s if self.clockwise else a1s
+
+    # computational hub-body -> published hub frame (x fwd, y left, z up along the shaft)
+    def force_out(self, f_hub) -> np.ndarray:
+        return FLU_TO_FRD @ (self.M @ np.asarray(f_hub, float))
+
+    def moment_out(self, m_hub) -> np.ndarray:
+        m = -(self.M @ m_hub) if self.clockwise else np.asarray(m_hub, float)
+        return FLU_TO_FRD @ m
+
+
+def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
+    """Move a specific force measured at r_imu (rigid body) to the c.g.: f − ω̇×r − ω×(ω×r)."""
+    r = np.asarray(r_imu, float)
+    return np.asarray(f_imu, float) - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
+
+
+def wrap_azimuth(psi: float) -> float:
+    return psi % (2.0 * math.pi)
