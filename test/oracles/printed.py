@@ -35,7 +35,32 @@ __all__ = [
 ]
 
 # Errata applied with corrected=True (keys referenced in docs/errata.md).
-ERRATA: dict[str, str] = {}
+ERRATA: dict[str, str] = {
+    # eq. 32 (F-L-P flap)
+    "E1": "eq. 32: cos b (M cos z - De m) a_z  ->  cos b (M cos z + De m) a_z",
+    "E2": "eq. 32: 1st p_dot/q_dot line, -(p^2+q^2) cos b  ->  +(p^2+q^2) cos b",
+    "E3": "eq. 32: 1st r_dot line, -(p_dot+qr) cos b  ->  +(p_dot+qr) cos b",
+    "E4": "eq. 32: 1st (q^2+r^2) line, +(q_dot-pr) cos b  ->  -(q_dot-pr) cos b",
+    "E5": "eq. 32: 2 Omega{}: [-M De cos b + I cos z cos b]  ->  [+M De cos b + I cos z cos b]",
+    "E6": "eq. 32: 2 Omega{}: -(p cps cb - q sps cb - r sb)[m De(..)+..]  ->  +(p cps cb - q sps cb + r sb)[..]",
+    "E7": "eq. 32: -2 zeta_dot{}: (M De - I cos z)  ->  -(M De + I cos z)",
+    "E8": "eq. 32: -2 zeta_dot{}: M De (1 - 2 cos^2 b)  ->  M De",
+    "E9": "eq. 32: +2 beta_dot (q cps + p sps)(M cos z + m De) De sin 2b  ->  (deleted)",
+    # eq. 30 (F-P-L flap)
+    "E10": "eq. 30: a_z[-m De cos b + ..]  ->  a_z[+m De cos b + ..]",
+    "E11": "eq. 30: 1st p_dot/q_dot line, -(p^2+q^2) cos b  ->  +(p^2+q^2) cos b",
+    "E12": "eq. 30: 1st r_dot line, -(p_dot+qr) cos b  ->  +(p_dot+qr) cos b",
+    "E13": "eq. 30: 1st (q^2+r^2) line, +(q_dot-pr) cos b  ->  -(q_dot-pr) cos b",
+    "E14": "eq. 30: -2 Omega{}: +(p cps cb - q sps cb - r sb)[m De(..)+..]  ->  -(p cps cb - q sps cb + r sb)[..]",
+    "E15": "eq. 30: -2 Omega{}: cos th sin z (p sps + q cps)[-M De cos b + ..]  ->  [+M De cos b + ..]",
+    "E16": "eq. 30: -2 zeta_dot{}: (q sps cb - p cps cb) cos th cos z (M De - I cos z)  ->  (..)(-M De - I cos z)",
+    "E17": "eq. 30: -2 zeta_dot{}: M De sin z (1 - 2 cos^2 b)  ->  M De sin z",
+    "E18": "eq. 30: -2 beta_dot (q cps + p sps)[2 M De sin th sin z cos^2 b - 2 De sb cb (M cos z + m De)]  ->  (deleted)",
+    "E19": "eq. 30: -2 theta_dot{}: (q sps cb - p cps cb) sin th sin z (-M De + I cos z)  ->  (+M De + I cos z)",
+    "E20": "eq. 30: -2 theta_dot{}: (q cps + p sps) sin z cos th (2 M De sb cb - I sin z sin th)  ->  (- I sin z sin th)",
+    "E21": "eq. 30: -2 Omega{}: -sin th sin z cb M De(-p cps sb + q sps sb - r cb)  ->  +sin th sin z cb M De(-p cps sb + q sps sb + r cb)",
+    "E22": "eq. 30: -2 zeta_dot{}: + 2 M De sin b cos b cos z sin th  ->  (deleted)",
+}
 
 
 class _V:
@@ -378,6 +403,9 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     #           + r sin beta cos theta cos zeta (M_zeta De + I_zeta cos zeta) + (q cos psi + p sin psi)
     #           x [M_zeta De sin zeta (1 - 2 cos^2 beta) + 2 M_zeta De sin beta cos beta cos zeta sin theta
     #           + I_zeta sin zeta cos zeta cos^2 theta]     (closing brace of the group not printed)
+    # SUSPECT: (M_zeta De - I_zeta cos zeta) in the 2nd product (erratum E16: -(M_zeta De + I_zeta cos zeta))
+    # SUSPECT: the factor (1 - 2 cos^2 beta) (erratum E17: 1) and the term
+    #          + 2 M_zeta De sin beta cos beta cos zeta sin theta (erratum E22: deleted)
     rhs -= 2 * zd * (-P2 * I * st * ct * sz * cz
                      + P1 * ct * cz * _fix('E16', M * de - I * cz, -(M * de + I * cz), corrected)
                      + r * sb * ct * cz * (M * de + I * cz)
@@ -388,12 +416,15 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     #           + (q sin psi cos beta - p cos psi cos beta) sin theta sin zeta (-M_zeta De + I_zeta cos zeta)
     #           - r sin theta sin zeta sin beta (M_zeta De + I_zeta cos zeta)
     #           + (q cos psi + p sin psi) sin zeta cos theta (2 M_zeta De sin beta cos beta - I_zeta sin zeta sin theta) }
+    # SUSPECT: (-M_zeta De + I_zeta cos zeta) (erratum E19: +M_zeta De + I_zeta cos zeta)
+    # SUSPECT: 2 M_zeta De sin beta cos beta in the last product (erratum E20: deleted)
     rhs -= 2 * thd * (P2 * I * st ** 2 * sz ** 2
                       + P1 * st * sz * (_fix('E19', -1.0, +1.0, corrected) * M * de + I * cz)
                       - r * st * sz * sb * (M * de + I * cz)
                       + P3 * sz * ct * (_fix('E20', 1.0, 0.0, corrected) * 2 * M * de * sb * cb - I * sz * st))
     # eq. 30: - 2 beta_dot (q cos psi + p sin psi)[2 M_zeta De sin theta sin zeta cos^2 beta
     #           - 2 De sin beta cos beta (M_zeta cos zeta + m_zeta De)]
+    # SUSPECT: the whole term (erratum E18: deleted; (w x dr/dbeta) . dr/dbeta = 0, cf. E9)
     rhs -= _fix('E18', 1.0, 0.0, corrected) * 2 * bd * P3 * (2 * M * de * st * sz * cb ** 2 - 2 * de * sb * cb * (M * cz + m * de))
     # eq. 30: - 2 Omega { sin theta sin zeta (-p cos psi sin beta + q sin psi sin beta + r cos beta)
     #           x [M_zeta e_beta + I_zeta (sin beta sin zeta sin theta + cos beta cos zeta)]
@@ -403,6 +434,11 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     #           + (p cos psi cos beta - q sin psi cos beta - r sin beta) [m_zeta De (e_beta + De cos beta)
     #           + M_zeta De cos beta cos zeta] - cos theta sin zeta (p sin psi + q cos psi)
     #           x [-M_zeta De cos beta + I_zeta (sin theta sin zeta sin beta + cos zeta cos beta)] }
+    # SUSPECT: - sin th sin z cos b M De (-p cps sb + q sps sb - r cb)
+    #          (erratum E21: + sin th sin z cos b M De (-p cps sb + q sps sb + r cb))
+    # SUSPECT: + (p cps cb - q sps cb - r sb)[m De (..) + M De cb cz]
+    #          (erratum E14: - (p cps cb - q sps cb + r sb)[..], cf. E6)
+    # SUSPECT: [-M_zeta De cos beta + ...] in the last product (erratum E15: +M_zeta De cos beta, cf. E5)
     Rb = e + de * cb
     rhs -= 2 * W * (st * sz * (-p * cp * sb + q * sp * sb + r * cb) * (M * e + I * (sb * sz * st + cb * cz))
                     + _fix('E21', -(-p * cp * sb + q * sp * sb - r * cb), +(-p * cp * sb + q * sp * sb + r * cb), corrected)
@@ -433,6 +469,7 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     Cb = cp * ct * sz - sp * (cb * cz + sb * st * sz)   # [cos psi cos theta sin zeta - sin psi (cos beta cos zeta + sin beta sin theta sin zeta)]
     # eq. 30: - [(r_dot - qp) cos psi sin beta - (p^2 + r^2) sin psi sin beta - (p_dot + qr) cos beta]
     #         x { M_zeta De [cos psi cos theta sin zeta - sin psi (...)] - m_zeta De (e_beta + De cos beta) sin psi }
+    # SUSPECT: -(p_dot + qr) cos beta (erratum E12: +, as in the next line, eq. 37 and A4; cf. E3)
     # SUSPECT: -(p_dot + qr) cos beta (erratum E12: +, cf. E3)
     rhs -= (Y1 * cp * sb - Y2 * sp * sb + _fix('E12', -1.0, +1.0, corrected) * Y3 * cb) \
         * (M * de * Cb - m * de * Rb * sp)
