@@ -16,7 +16,7 @@ setup(
     ],
     # ROS packages (rclpy, message packages) are deliberately absent: rosdep provides them
     # through package.xml; in a plain venv they come from requirements-ros.txt.
-    install_requires=["setuptools", "numpy>=1.24", "pyyaml>=6", "rosbags>=0.10"],
+    install_requires=["setuptools", "numpy>=1.24", "pyyaml>=6", "rosbags>=0.10", "numba>=0.58"],
     extras_require={"plot": ["matplotlib>=3.6"]},
     zip_safe=True,
     maintainer="rotor_dynamics maintainers",

@@ -73,6 +73,14 @@ class HubFrame:
         w = self.T @ np.asarray(w_flu, float)
         return -(self.M @ w) if self.clockwise else w
 
+    def polar_rows(self, v: np.ndarray) -> np.ndarray:
+        """`polar` for (K, 3) rows."""
+        return v @ (self.M @ self.T).T
+
+    def axial_rows(self, w: np.ndarray) -> np.ndarray:
+        A = -(self.M @ self.T) if self.clockwise else self.T
+        return w @ A.T
+
     def lateral_cyclic(self, a1s: float) -> float:
         return -a1s if self.clockwise else a1s
 
@@ -86,8 +94,10 @@ class HubFrame:
 
 
 def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
-    """Move a specific force measured at r_imu (rigid body) to the c.g.: f − ω̇×r − ω×(ω×r)."""
-    r = np.asarray(r_imu, float)
+    """Move a specific force measured at r_imu (rigid body) to the c.g.: f − ω̇×r − ω×(ω×r).
+
+    Works row-wise on (K, 3) arrays as well as on single vectors."""
+    r = np.broadcast_to(np.asarray(r_imu, float), np.shape(f_imu))
     return np.asarray(f_imu, float) - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
 
 

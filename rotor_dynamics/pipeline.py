@@ -15,20 +15,26 @@ Bad input never poisons the state: a sample with a NaN/Inf field is refused (cou
 a stamp more than `MAX_REWIND` before the last output restarts the time base (a bag restarting),
 a gap longer than `MAX_CATCHUP` is skipped without integrating (the state is held), and a
 non-finite or unphysical state resets the blades to equilibrium and reports an error.
+
+Output instants: both adapters advance on the absolute grid t_k = k / publish_rate, computed
+exactly in integer nanoseconds by `grid_time(k, rate)` (floor of k·10⁹/rate, the rate taken as
+an exact fraction) with `grid_index(t, rate)` the last k whose t_k <= t.
 """
 from __future__ import annotations
 
 import math
 from collections import deque
+from fractions import Fraction
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from .core.dynamics import Motion
-from .core.rotor import HubLoads, Rotor, RotorInputs
+from .core import kernel
+from .core.rotor import Rotor, RotorInputs
 from .core.schema import BY_NAME, validate
-from .frames import HubFrame, quat_to_matrix, specific_force_at_cg
+from .frames import HubFrame, specific_force_at_cg
 
 NS = 1_000_000_000
 MAX_REWIND_NS = 1_000_000          # 1 ms backwards = a new time base
@@ -39,47 +45,74 @@ CONTROL_JOINTS = ("collective", "lateral_cyclic", "longitudinal_cyclic")
 ROTOR_JOINT = "rotor"
 
 
+def grid_time(k: int, rate: float) -> int:
+    """Output instant k of the grid at `rate` Hz: floor(k·10⁹ / rate) ns, exact integer arithmetic."""
+    r = Fraction(rate)
+    return (int(k) * NS * r.denominator) // r.numerator
+
+
+def grid_index(t_ns: int, rate: float) -> int:
+    """The largest k with grid_time(k, rate) <= t_ns."""
+    r = Fraction(rate)
+    k = (int(t_ns) * r.numerator) // (NS * r.denominator)
+    while grid_time(k + 1, rate) <= t_ns:
+        k += 1
+    while grid_time(k, rate) > t_ns:
+        k -= 1
+    return k
+
+
 class Signal:
     """A time series of vector samples (stamp ns, value) with causal linear interpolation."""
 
     def __init__(self, maxlen: int = 64) -> None:
-        self.samples: deque[tuple[int, np.ndarray]] = deque(maxlen=maxlen)
+        self.maxlen = maxlen
+        self.stamps: list[int] = []
+        self.values: list[np.ndarray] = []
 
     def add(self, t_ns: int, value: np.ndarray) -> None:
-        if self.samples and t_ns <= self.samples[-1][0]:
-            # out of order or duplicate: keep the buffer sorted, replace equal stamps
-            items = [s for s in self.samples if s[0] != t_ns] + [(t_ns, value)]
-            items.sort(key=lambda s: s[0])
-            self.samples.clear()
-            self.samples.extend(items)
+        if self.stamps and t_ns <= self.stamps[-1]:
+            # out of order or a repeated stamp: keep the buffer sorted, the newest value wins
+            i = int(np.searchsorted(self.stamps, t_ns))
+            if i < len(self.stamps) and self.stamps[i] == t_ns:
+                self.values[i] = value
+                return
+            self.stamps.insert(i, t_ns)
+            self.values.insert(i, value)
         else:
-            self.samples.append((t_ns, value))
+            self.stamps.append(t_ns)
+            self.values.append(value)
+        if len(self.stamps) > self.maxlen:
+            del self.stamps[0], self.values[0]
 
     def clear(self) -> None:
-        self.samples.clear()
+        self.stamps.clear()
+        self.values.clear()
 
     def latest_stamp(self, limit_ns: int) -> int | None:
-        best = None
-        for t, _ in self.samples:
-            if t <= limit_ns:
-                best = t
-        return best
+        i = int(np.searchsorted(self.stamps, limit_ns, side="right"))
+        return self.stamps[i - 1] if i else None
 
-    def sample(self, t_ns: float, limit_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """(value, slope per second) at t from samples stamped <= limit_ns, or None if none."""
-        usable = [s for s in self.samples if s[0] <= limit_ns]
-        if not usable:
+    def sample(self, times_ns: np.ndarray, limit_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(values, slopes per second), each (K, d), at times from samples stamped <= limit_ns.
+
+        Linear between samples; before the first sample its value; after the last one the last
+        value, with the slope of the last interval (zero with a single sample).
+        """
+        n = int(np.searchsorted(self.stamps, limit_ns, side="right"))
+        if n == 0:
             return None
-        if len(usable) == 1:
-            return usable[0][1], np.zeros_like(usable[0][1])
-        for (t0, v0), (t1, v1) in zip(usable, usable[1:]):
-            if t_ns < t1:
-                slope = (v1 - v0) / ((t1 - t0) / NS)
-                if t_ns <= t0:
-                    return v0, slope
-                return v0 + slope * ((t_ns - t0) / NS), slope
-        (t0, v0), (t1, v1) = usable[-2], usable[-1]
-        return v1, (v1 - v0) / ((t1 - t0) / NS)
+        t = np.asarray(self.stamps[:n], float)
+        v = np.asarray(self.values[:n], float)
+        times = np.asarray(times_ns, float)
+        if n == 1:
+            return np.repeat(v, times.size, 0), np.zeros((times.size, v.shape[1]))
+        i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, n - 2)
+        slope = (v[1:] - v[:-1]) / ((t[1:] - t[:-1]) / NS)[:, None]
+        sl = slope[i]
+        frac = np.clip(times - t[i], 0.0, t[i + 1] - t[i]) / NS
+        val = v[i] + sl * frac[:, None]
+        return val, sl
 
 
 @dataclass
@@ -219,46 +252,66 @@ class Pipeline:
         self.t_ns = None
         self.health.time_jumps += 1
 
-    # -- input assembly at one instant ------------------------------------------------------
-    def inputs_at(self, t_ns: float, limit_ns: int) -> RotorInputs:
+    # -- input assembly ----------------------------------------------------------------------
+    def input_table(self, times_ns: np.ndarray, limit_ns: int) -> np.ndarray:
+        """Kernel input rows (`kernel.U_*`, hub-body axes, mirrored for cw) at the given times."""
         p = self.params
         F = self.frame
-        g_world = np.array([0.0, 0.0, -p["gravity"]])
-        pose = self.odom_pose.sample(t_ns, limit_ns)
-        twist = self.odom_twist.sample(t_ns, limit_ns)
-        imu = self.imu.sample(t_ns, limit_ns)
-        acc = self.accel.sample(t_ns, limit_ns)
-        R = quat_to_matrix(pose[0]) if pose is not None else np.eye(3)
-        g_base = R.T @ g_world
-        v = twist[0][:3] if twist is not None else np.zeros(3)
-        if twist is not None:
-            w, wdot_diff, vdot = twist[0][3:], twist[1][3:], twist[1][:3]
-        elif imu is not None:
-            w, wdot_diff, vdot = imu[0][3:], imu[1][3:], np.zeros(3)
+        times = np.asarray(times_ns, float)
+        K = times.size
+        zeros = np.zeros((K, 3))
+        pose = self.odom_pose.sample(times, limit_ns)
+        twist = self.odom_twist.sample(times, limit_ns)
+        imu = self.imu.sample(times, limit_ns)
+        acc = self.accel.sample(times, limit_ns)
+        if pose is not None:  # gravity in the base frame: g_base = R^T (0, 0, −g), third row of R
+            q = pose[0] / np.linalg.norm(pose[0], axis=1, keepdims=True)
+            x, y, z, w = q.T
+            g_base = -p["gravity"] * np.stack((2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)), -1)
         else:
-            w, wdot_diff, vdot = np.zeros(3), np.zeros(3), np.zeros(3)
-        wdot = acc[0][3:] if acc is not None else wdot_diff
+            g_base = np.tile([0.0, 0.0, -p["gravity"]], (K, 1))
+        v = twist[0][:, :3] if twist is not None else zeros
+        if twist is not None:
+            w_, wdot_diff, vdot = twist[0][:, 3:], twist[1][:, 3:], twist[1][:, :3]
+        elif imu is not None:
+            w_, wdot_diff, vdot = imu[0][:, 3:], imu[1][:, 3:], zeros
+        else:
+            w_, wdot_diff, vdot = zeros, zeros, zeros
+        wdot = acc[0][:, 3:] if acc is not None else wdot_diff
         # a − g at the c.g. in the base frame: IMU (REP-145) first, then accel, then odometry.
         if imu is not None:
-            f = specific_force_at_cg(imu[0][:3], w, wdot, self.imu_position)
+            f = specific_force_at_cg(imu[0][:, :3], w_, wdot, self.imu_position)
             a_minus_g = f if p["imu_includes_gravity"] else f - g_base
         elif acc is not None:
-            a_minus_g = acc[0][:3] - g_base
+            a_minus_g = acc[0][:, :3] - g_base
         else:
-            a_minus_g = vdot + np.cross(w, v) - g_base   # eq. 28: a_o = ∂v/∂t + ω × v
-        ctl = self.controls.sample(t_ns, limit_ns)
-        cs = ctl[0] if ctl is not None else self._control_state_default()
-        rates = np.where(self._control_has_rate, cs[3:], ctl[1][:3] if ctl is not None else 0.0)
-        om = self.rotor_speed.sample(t_ns, limit_ns)
-        Om, Omd = (float(om[0][0]), float(om[1][0])) if om is not None else (p["rotor_speed"], 0.0)
-        motion = Motion(velocity=F.polar(v), acceleration=F.polar(a_minus_g), omega=F.axial(w),
-                        omega_dot=F.axial(wdot), gravity=np.zeros(3))
-        return RotorInputs(motion=motion, rotor_speed=Om, rotor_accel=Omd, collective=float(cs[0]),
-                           lateral_cyclic=F.lateral_cyclic(float(cs[1])), longitudinal_cyclic=float(cs[2]),
-                           control_rates=np.array([rates[0], F.lateral_cyclic(rates[1]), rates[2]]))
+            a_minus_g = vdot + np.cross(w_, v) - g_base   # eq. 28: a_o = ∂v/∂t + ω × v
+        ctl = self.controls.sample(times, limit_ns)
+        if ctl is not None:
+            cs = ctl[0]
+            rates = np.where(self._control_has_rate[None, :], cs[:, 3:], ctl[1][:, :3])
+        else:
+            cs, rates = np.zeros((K, 6)), zeros
+        om = self.rotor_speed.sample(times, limit_ns)
+        U = np.zeros((K, kernel.NU))
+        U[:, kernel.U_V:kernel.U_V + 3] = F.polar_rows(v)
+        U[:, kernel.U_A:kernel.U_A + 3] = F.polar_rows(a_minus_g)
+        U[:, kernel.U_W:kernel.U_W + 3] = F.axial_rows(w_)
+        U[:, kernel.U_WD:kernel.U_WD + 3] = F.axial_rows(wdot)
+        if om is not None:
+            U[:, kernel.U_OM], U[:, kernel.U_OMD] = om[0][:, 0], om[1][:, 0]
+        else:
+            U[:, kernel.U_OM] = p["rotor_speed"]
+        lat = -1.0 if F.clockwise else 1.0
+        U[:, kernel.U_TH0], U[:, kernel.U_A1S], U[:, kernel.U_B1S] = cs[:, 0], lat * cs[:, 1], cs[:, 2]
+        U[:, kernel.U_RATES] = rates[:, 0]
+        U[:, kernel.U_RATES + 1] = lat * rates[:, 1]
+        U[:, kernel.U_RATES + 2] = rates[:, 2]
+        return U
 
-    def _control_state_default(self) -> np.ndarray:
-        return self._control_state * 0.0
+    def inputs_at(self, t_ns: float, limit_ns: int) -> RotorInputs:
+        """The core's inputs at one instant (the same numbers as a row of `input_table`)."""
+        return Rotor.inputs_from_vector(self.input_table(np.array([t_ns]), limit_ns)[0])
 
     def input_ages(self, t_ns: int) -> dict[str, float | None]:
         out = {}
@@ -281,22 +334,20 @@ class Pipeline:
         rotor = self.rotor
         t0 = self.t_ns
         if t_ns > t0:
-            u0 = self.inputs_at(t0, t_ns)
-            dt_nom = rotor.time_step(u0.rotor_speed)
+            om0 = self.input_table(np.array([t0]), t_ns)[0, kernel.U_OM]
             span = (t_ns - t0) / NS
-            n = max(1, math.ceil(span / dt_nom - 1e-9))
+            n = max(1, math.ceil(span / rotor.time_step(om0) - 1e-9))
             dt = span / n
-            y = self.y
-            for k in range(n):
-                ts = t0 / NS + k * dt
-                y = rotor.step(y, ts, dt, lambda tt: self.inputs_at(tt * NS, t_ns))
+            times = t0 + np.arange(2 * n + 1) * (0.5 * dt * NS)
+            times[-1] = t_ns
+            U = self.input_table(times, t_ns)
+            self.y = self._checked(rotor.integrate(self.y, dt, n, U))
             self.health.steps += n
-            self.y = self._checked(y)
+            u_row = U[-1]
+        else:
+            u_row = self.input_table(np.array([t_ns]), t_ns)[0]
         self.t_ns = t_ns
-        u = self.inputs_at(t_ns, t_ns)
-        ev = rotor.evaluate(self.y, u)
-        loads = rotor.hub_loads(self.y, u, ev)
-        return self._output(t_ns, u, ev, loads)
+        return self._output(t_ns, u_row)
 
     def _checked(self, y: np.ndarray) -> np.ndarray:
         N = self.rotor.N
@@ -314,18 +365,27 @@ class Pipeline:
         fresh = self.rotor.initial_state(azimuth=float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0)
         return fresh
 
-    def _output(self, t_ns: int, u: RotorInputs, ev, loads: HubLoads) -> Output:
+    def _output(self, t_ns: int, u_row: np.ndarray) -> Output:
         rotor, F = self.rotor, self.frame
+        if rotor.use_kernel:
+            _, out, pitch = rotor.fast_evaluate(self.y, u_row)
+            force, moment = out[kernel.O_F:kernel.O_F + 3], out[kernel.O_M:kernel.O_M + 3]
+            theta, theta_d = pitch[0], pitch[1]
+        else:
+            u = Rotor.inputs_from_vector(u_row)
+            ev = rotor.evaluate(self.y, u)
+            loads = rotor.hub_loads(self.y, u, ev)
+            force, moment, theta, theta_d = loads.force, loads.moment, ev.pitch, ev.pitch_rate
+        Om = float(u_row[kernel.U_OM])
         beta, zeta, beta_d, zeta_d, psi, lam = rotor.split(self.y)
-        names, pos, vel = [], [], []
-        for k in range(rotor.N):
-            names += [f"blade_{k + 1}_flap", f"blade_{k + 1}_lag", f"blade_{k + 1}_pitch"]
-            pos += [beta[k], zeta[k], ev.pitch[k]]
-            vel += [beta_d[k], zeta_d[k], ev.pitch_rate[k]]
-        names.append("rotor")
-        pos.append(float(psi) % (2.0 * math.pi))
-        vel.append(u.rotor_speed)
-        return Output(stamp_ns=t_ns, force=F.force_out(loads.force), moment=F.moment_out(loads.moment),
-                      names=names, positions=np.array(pos), velocities=np.array(vel),
-                      thrust=loads.thrust, torque=loads.torque, power=loads.power, inflow=lam.copy(),
-                      coning=float(np.mean(beta)))
+        N = rotor.N
+        names = [f"blade_{k + 1}_{q}" for k in range(N) for q in ("flap", "lag", "pitch")] + ["rotor"]
+        pos = np.empty(3 * N + 1)
+        vel = np.empty(3 * N + 1)
+        pos[0:3 * N:3], pos[1:3 * N:3], pos[2:3 * N:3] = beta, zeta, theta
+        vel[0:3 * N:3], vel[1:3 * N:3], vel[2:3 * N:3] = beta_d, zeta_d, theta_d
+        pos[-1], vel[-1] = float(psi) % (2.0 * math.pi), Om
+        torque = float(moment[2])
+        return Output(stamp_ns=t_ns, force=F.force_out(force), moment=F.moment_out(moment),
+                      names=names, positions=pos, velocities=vel, thrust=float(-force[2]), torque=torque,
+                      power=torque * Om, inflow=lam.copy(), coning=float(np.mean(beta)))

@@ -8,10 +8,16 @@ of rotation). The states are integrated with the blade states, in rotor time τ 
 
 C_T = T/(ρπR²(ΩR)²) is the aerodynamic thrust coefficient, C_s and C_c the first-harmonic moments
 of the aerodynamic thrust, C_s = Σ dT (r/R) sin ψ /(ρπR²(ΩR)²), C_c likewise with cos ψ (so a
-positive C_c is more thrust over the rear of the disc). This sign choice makes every gain positive:
+positive C_c is more thrust over the rear of the disc). With this sign choice the apparent masses
+and the diagonal gains are positive, and the wake-skew coupling is antisymmetric:
 
     M = diag(8/(3π), 16/(45π), 16/(45π))
-    L = [[1/2, 0, 15π/64 X], [0, 2(1+X²), 0], [15π/64 X, 0, 2(1−X²)]],  X = tan(χ/2)
+    L = [[1/2, 0, −15π/64 X], [0, 2(1+X²), 0], [15π/64 X, 0, 2(1−X²)]],  X = tan(χ/2)
+
+(Peters & HaQuang's symmetric L goes with their negative moment apparent masses and forcing
+(C_T, −C_L, −C_M); multiplying the two moment rows by −1 to make M positive negates the third
+column. The antisymmetric pair keeps det L > 0 at every skew angle; a symmetric pair with
+positive M is indefinite near χ = 90° and lets the inflow states diverge.)
     V = diag(V_T, V_m, V_m),  V_T = √(μ² + λ²),  V_m = (μ² + λ(λ + λ0))/V_T,  χ = atan(μ/λ)
 
 with λ = λ0 + λ_f the total inflow through the disc and λ_f the free-stream part (μ tan α_D, or
@@ -36,7 +42,7 @@ MIN_FLOW = 1e-4  # keeps V_T away from zero at the instant of a start from rest
 def gain_matrix(chi: float) -> np.ndarray:
     X = math.tan(0.5 * chi)
     k = 15.0 * math.pi / 64.0 * X
-    return np.array([[0.5, 0.0, k], [0.0, 2.0 * (1.0 + X * X), 0.0], [k, 0.0, 2.0 * (1.0 - X * X)]])
+    return np.array([[0.5, 0.0, -k], [0.0, 2.0 * (1.0 + X * X), 0.0], [k, 0.0, 2.0 * (1.0 - X * X)]])
 
 
 def flow_parameters(lam: np.ndarray, mu: float, lam_free: float) -> tuple[float, float, float]:

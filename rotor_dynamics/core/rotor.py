@@ -23,7 +23,8 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from . import inflow as inflow_mod
-from .airfoil import make_airfoil
+from . import kernel as K
+from .airfoil import BLEND_WIDTH, REVERSE_STALL_ANGLE, STALL_ANGLE, TableAirfoil, make_airfoil
 from .blade import BladeProperties, blade_properties, elements
 from .dynamics import FlapLagSystem, HingeRestraints, Motion, assemble, generalized_force, solve2
 from .kinematics import cross, dot
@@ -94,6 +95,91 @@ class Rotor:
         self.R = p["radius"]
         self.area = math.pi * self.R**2
         self.hub_offset = np.zeros(3)  # l = (l_x, l_y, l_z), set by the frames layer
+        self.use_kernel = K.AVAILABLE
+        self._kernel_arrays()
+
+    @property
+    def hub_offset(self) -> np.ndarray:
+        return self._hub_offset
+
+    @hub_offset.setter
+    def hub_offset(self, value) -> None:
+        self._hub_offset = np.asarray(value, float).copy()
+        if hasattr(self, "_cfg"):
+            self._cfg[K.C_LX:K.C_LZ + 1] = self._hub_offset
+
+    def _kernel_arrays(self) -> None:
+        """Flat arrays for the compiled kernel (same parameters as the numpy path)."""
+        p, b = self.params, self.props
+        cfg = np.zeros(K.NC)
+        cfg[K.C_E], cfg[K.C_DE] = b.e, b.de
+        cfg[K.C_MO], cfg[K.C_SO], cfg[K.C_IO] = b.outer.m, b.outer.M, b.outer.I
+        cfg[K.C_MI], cfg[K.C_SI], cfg[K.C_II] = b.inner.m, b.inner.M, b.inner.I
+        r = self.restraints
+        cfg[K.C_KB], cfg[K.C_KZ], cfg[K.C_CB], cfg[K.C_CZ] = r.K_beta, r.K_zeta, r.C_beta, r.C_zeta
+        cfg[K.C_K1], cfg[K.C_K2], cfg[K.C_VPO] = p["pitch_flap_coupling"], p["pitch_lag_coupling"], p["lag_hinge_pitch_offset"]
+        cfg[K.C_R], cfg[K.C_CHORD], cfg[K.C_RHO], cfg[K.C_SOUND] = self.R, p["chord"], p["air_density"], p["speed_of_sound"]
+        cfg[K.C_LIFT] = p["lift_curve_slope"]
+        cfg[K.C_D0], cfg[K.C_D1], cfg[K.C_D2] = p["drag_coefficients"]
+        cfg[K.C_LX:K.C_LZ + 1] = self._hub_offset
+        cfg[K.C_STALL], cfg[K.C_RSTALL], cfg[K.C_BLEND] = STALL_ANGLE, REVERSE_STALL_ANGLE, BLEND_WIDTH
+        table = isinstance(self.airfoil, TableAirfoil)
+        self._cfg = cfg
+        self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
+                               K.INFLOW_CODES[p["inflow_model"]]], dtype=np.int64)
+        el = self.elem
+        self._elem = np.ascontiguousarray(np.stack([el.r, el.rho, el.width, el.lifting, el.twist]))
+        if table:
+            af = self.airfoil
+            self._table = (af.alpha.copy(), af.mach.copy(), np.ascontiguousarray(af.cl), np.ascontiguousarray(af.cd))
+        else:
+            self._table = (np.zeros(2), np.zeros(1), np.zeros((1, 2)), np.zeros((1, 2)))
+
+    @staticmethod
+    def input_vector(u: "RotorInputs") -> np.ndarray:
+        """RotorInputs as the kernel's flat input row (layout `kernel.U_*`)."""
+        m = u.motion
+        out = np.empty(K.NU)
+        out[K.U_V:K.U_V + 3] = m.velocity
+        out[K.U_A:K.U_A + 3] = m.acceleration
+        out[K.U_W:K.U_W + 3] = m.omega
+        out[K.U_WD:K.U_WD + 3] = m.omega_dot
+        out[K.U_G:K.U_G + 3] = m.gravity
+        out[K.U_OM], out[K.U_OMD] = u.rotor_speed, u.rotor_accel
+        out[K.U_TH0], out[K.U_A1S], out[K.U_B1S] = u.collective, u.lateral_cyclic, u.longitudinal_cyclic
+        out[K.U_RATES:K.U_RATES + 3] = u.control_rates
+        out[K.U_ACCS:K.U_ACCS + 3] = u.control_accels
+        out[K.U_WIND:K.U_WIND + 3] = u.wind
+        return out
+
+    @staticmethod
+    def inputs_from_vector(row: np.ndarray) -> "RotorInputs":
+        motion = Motion(velocity=row[K.U_V:K.U_V + 3].copy(), acceleration=row[K.U_A:K.U_A + 3].copy(),
+                        omega=row[K.U_W:K.U_W + 3].copy(), omega_dot=row[K.U_WD:K.U_WD + 3].copy(),
+                        gravity=row[K.U_G:K.U_G + 3].copy())
+        return RotorInputs(motion=motion, rotor_speed=float(row[K.U_OM]), rotor_accel=float(row[K.U_OMD]),
+                           collective=float(row[K.U_TH0]), lateral_cyclic=float(row[K.U_A1S]),
+                           longitudinal_cyclic=float(row[K.U_B1S]), control_rates=row[K.U_RATES:K.U_RATES + 3].copy(),
+                           control_accels=row[K.U_ACCS:K.U_ACCS + 3].copy(), wind=row[K.U_WIND:K.U_WIND + 3].copy())
+
+    def fast_evaluate(self, y: np.ndarray, u_row: np.ndarray, loads: bool = True):
+        """(dy, outputs, pitch) from the compiled kernel; outputs laid out as `kernel.O_*`."""
+        dy = np.empty(self.size)
+        out = np.zeros(K.NO)
+        pitch = np.empty((2, self.N))
+        K.evaluate(self._icfg, self._cfg, self._elem, *self._table, np.ascontiguousarray(y, float),
+                   np.ascontiguousarray(u_row, float), dy, out, pitch, loads)
+        return dy, out, pitch
+
+    def integrate(self, y: np.ndarray, dt: float, n: int, U: np.ndarray) -> np.ndarray:
+        """n RK4 steps of dt with input rows U (2n + 1 rows at t0, t0 + dt/2, ..., t0 + n dt)."""
+        if self.use_kernel:
+            return K.integrate(self._icfg, self._cfg, self._elem, *self._table, np.ascontiguousarray(y, float),
+                               float(dt), int(n), np.ascontiguousarray(U, float))
+        rows = [self.inputs_from_vector(r) for r in U]
+        for k in range(n):
+            y = self.step(y, 0.0, dt, lambda tt, k=k: rows[2 * k + int(round(2 * tt / dt))])
+        return y
 
     # -- state --------------------------------------------------------------------------
     @property

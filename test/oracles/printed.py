@@ -127,7 +127,7 @@ def _lfp_Q(v: _V, corrected: bool):
     return QbG + Qbs + v.Qb_x, QzG + Qzs + v.Qz_x
 
 
-def _lfp_offset_brace(v: _V, e_term_sign_dummy=None):
+def _lfp_offset_brace(v: _V):
     """The brace multiplying (De m_beta + M_beta cos beta) in eq. 26 without the De[...] line,
     i.e. also the brace multiplying M_De in eq. A2 (same printed lines)."""
     p, q, r, pd, qd, rd = v.p, v.q, v.r, v.pd, v.qd, v.rd
@@ -470,7 +470,6 @@ def _fpl_flap_rhs(v: _V, corrected: bool):
     # eq. 30: - [(r_dot - qp) cos psi sin beta - (p^2 + r^2) sin psi sin beta - (p_dot + qr) cos beta]
     #         x { M_zeta De [cos psi cos theta sin zeta - sin psi (...)] - m_zeta De (e_beta + De cos beta) sin psi }
     # SUSPECT: -(p_dot + qr) cos beta (erratum E12: +, as in the next line, eq. 37 and A4; cf. E3)
-    # SUSPECT: -(p_dot + qr) cos beta (erratum E12: +, cf. E3)
     rhs -= (Y1 * cp * sb - Y2 * sp * sb + _fix('E12', -1.0, +1.0, corrected) * Y3 * cb) \
         * (M * de * Cb - m * de * Rb * sp)
     # eq. 30: - [(r_dot - pq) cos psi sin beta - (p^2 + r^2) sin psi sin beta + (p_dot + qr) cos beta]

@@ -1,0 +1,423 @@
+"""Compiled right-hand side: the same equations as `dynamics`/`rotor.evaluate`, fused per blade.
+
+The numpy implementation (`Rotor.evaluate`, `assemble`, `chain`) is the reference: it is what the
+sympy Lagrange oracle and the printed equations test, and it keeps the structure of the seed
+visible. Its cost is Python and numpy call overhead (~1 ms per call whatever the size), so the
+hot loop runs this numba translation instead: one pass per blade over the joint chain of
+`kinematics.CHAINS`, the segment integrals of `dynamics`, and the element aerodynamics, with
+3-vectors as tuples. `test_kernel.py` holds the two to 1e-12 relative.
+
+Input vector layout (`U_*`), one row per instant, all in hub-body axes of a ccw rotor:
+v(3) a(3) ω(3) ω̇(3) g(3) Ω Ω̇ θ0 A1s B1s (θ̇0, Ȧ1s, Ḃ1s) (θ̈0, Ä1s, B̈1s) wind(3).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is an install requirement, but the package still works (slowly) without it
+    import numba
+
+    _njit = numba.njit(cache=True, nogil=True)
+    AVAILABLE = True
+except ImportError:  # pragma: no cover
+    AVAILABLE = False
+
+    def _njit(f):
+        return f
+
+U_V, U_A, U_W, U_WD, U_G, U_OM, U_OMD, U_TH0, U_A1S, U_B1S, U_RATES, U_ACCS, U_WIND = 0, 3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 23, 26
+NU = 29
+# scalar configuration
+(C_E, C_DE, C_MO, C_SO, C_IO, C_MI, C_SI, C_II, C_KB, C_KZ, C_CB, C_CZ, C_K1, C_K2, C_VPO, C_R, C_CHORD,
+ C_RHO, C_SOUND, C_LIFT, C_D0, C_D1, C_D2, C_LX, C_LY, C_LZ, C_STALL, C_RSTALL, C_BLEND) = range(29)
+NC = 29
+SEQ_CODES = {"LFP": 0, "FPL": 1, "FLP": 2}
+INFLOW_CODES = {"prescribed": 0, "uniform": 1, "pitt_peters": 2}
+# outputs of one evaluation
+(O_F, O_M, O_FA, O_MA) = (0, 3, 6, 9)
+O_CT, O_CS, O_CC, O_MU, O_LF = 12, 13, 14, 15, 16
+NO = 17
+
+
+@_njit
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@_njit
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_njit
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@_njit
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@_njit
+def _scale(k, a):
+    return (k * a[0], k * a[1], k * a[2])
+
+
+@_njit
+def _axpy(a, k, b):  # a + k b
+    return (a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2])
+
+
+@_njit
+def _seg(m, S, I, X0, X1, Y0, Y1):
+    return m * _dot(X0, Y0) + S * (_dot(X0, Y1) + _dot(X1, Y0)) + I * _dot(X1, Y1)
+
+
+@_njit
+def _rotate(X, Y, Z, k, ang):
+    c, s = math.cos(ang), math.sin(ang)
+    if k == 0:
+        return X, _axpy(_scale(c, Y), s, Z), _axpy(_scale(-s, Y), c, Z)
+    if k == 1:
+        return _axpy(_scale(-s, Z), c, X), Y, _axpy(_scale(c, Z), s, X)
+    return _axpy(_scale(c, X), s, Y), _axpy(_scale(-s, X), c, Y), Z
+
+
+@_njit
+def _wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@_njit
+def _weight(x, limit, width):
+    z = (abs(x) - limit) / (0.5 * width)
+    if z > 50.0:
+        z = 50.0
+    elif z < -50.0:
+        z = -50.0
+    return 1.0 / (1.0 + math.exp(z))
+
+
+@_njit
+def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach):
+    if kind == 0:  # airfoil.BuiltinAirfoil
+        al = _wrap(alpha)
+        ar = _wrap(al - math.pi)
+        w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
+        wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
+        wf = 1.0 - w0 - wr
+        a = cfg[C_LIFT]
+        cl = w0 * a * al + wr * (0.5 * a) * ar + wf * math.sin(2.0 * al)
+        cd = (w0 * (cfg[C_D0] + cfg[C_D1] * al + cfg[C_D2] * al * al)
+              + wr * (cfg[C_D0] - cfg[C_D1] * ar + cfg[C_D2] * ar * ar)
+              + wf * (cfg[C_D0] + 2.0 * math.sin(al) ** 2))
+        return cl, cd
+    # airfoil.TableAirfoil: bilinear, periodic α, clamped Mach
+    al = _wrap(alpha)
+    na = t_alpha.size
+    ia = np.searchsorted(t_alpha, al) - 1
+    ia = min(max(ia, 0), na - 2)
+    ta = (al - t_alpha[ia]) / (t_alpha[ia + 1] - t_alpha[ia])
+    nm = t_mach.size
+    if nm == 1:
+        k0, k1, tm = 0, 0, 0.0
+    else:
+        m = min(max(mach, t_mach[0]), t_mach[nm - 1])
+        k0 = min(max(np.searchsorted(t_mach, m) - 1, 0), nm - 2)
+        k1 = k0 + 1
+        tm = (m - t_mach[k0]) / (t_mach[k1] - t_mach[k0])
+    lo = t_cl[k0, ia] * (1 - ta) + t_cl[k0, ia + 1] * ta
+    hi = t_cl[k1, ia] * (1 - ta) + t_cl[k1, ia + 1] * ta
+    cl = lo * (1 - tm) + hi * tm
+    lo = t_cd[k0, ia] * (1 - ta) + t_cd[k0, ia + 1] * ta
+    hi = t_cd[k1, ia] * (1 - ta) + t_cd[k1, ia + 1] * ta
+    return cl, lo * (1 - tm) + hi * tm
+
+
+@_njit
+def _inflow_rates(model, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, Om, out):
+    out[0] = 0.0
+    out[1] = 0.0
+    out[2] = 0.0
+    if model == 0:
+        return
+    min_flow = 1e-4
+    lt = lam0 + lam_free
+    vt = max(math.hypot(mu, lt), min_flow)
+    vm = max((mu * mu + lt * (lt + lam0)) / vt, min_flow)
+    m0 = 8.0 / (3.0 * math.pi)
+    if model == 1:
+        out[0] = Om * (CT - 2.0 * vt * lam0) / m0
+        return
+    chi = math.atan2(mu, lt) if lt > 0.0 else 0.5 * math.pi
+    chi = min(chi, 0.5 * math.pi)
+    X = math.tan(0.5 * chi)
+    k = 15.0 * math.pi / 64.0 * X
+    a, b, d = 0.5, 2.0 * (1.0 + X * X), 2.0 * (1.0 - X * X)
+    det = a * d + k * k           # L = [[a, 0, −k], [0, b, 0], [k, 0, d]] (inflow.gain_matrix)
+    x0 = (d * lam0 + k * lam2) / det
+    x2 = (a * lam2 - k * lam0) / det
+    x1 = lam1 / b
+    m1 = 16.0 / (45.0 * math.pi)
+    out[0] = Om * (CT - vt * x0) / m0
+    out[1] = Om * (Cs - vm * x1) / m1
+    out[2] = Om * (Cc - vm * x2) / m1
+
+
+@_njit
+def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, want_loads):
+    """dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N)."""
+    seq, N, afkind, model = icfg[0], icfg[1], icfg[2], icfg[3]
+    e, de = cfg[C_E], cfg[C_DE]
+    K1, K2, vpo = cfg[C_K1], cfg[C_K2], cfg[C_VPO]
+    Om, Omd = u[U_OM], u[U_OMD]
+    A, B = u[U_A1S], u[U_B1S]
+    dt0, dA, dB = u[U_RATES], u[U_RATES + 1], u[U_RATES + 2]
+    ddt0, ddA, ddB = u[U_ACCS], u[U_ACCS + 1], u[U_ACCS + 2]
+    vcg = (u[U_V], u[U_V + 1], u[U_V + 2])
+    w = (u[U_W], u[U_W + 1], u[U_W + 2])
+    wd = (u[U_WD], u[U_WD + 1], u[U_WD + 2])
+    amg = (u[U_A] - u[U_G], u[U_A + 1] - u[U_G + 1], u[U_A + 2] - u[U_G + 2])
+    wind = (u[U_WIND], u[U_WIND + 1], u[U_WIND + 2])
+    lhub = (cfg[C_LX], cfg[C_LY], cfg[C_LZ])
+    R = cfg[C_R]
+    OmR = max(abs(Om) * R, 1e-6)
+    vh = _sub(_add(vcg, _cross(w, lhub)), wind)
+    mu = math.hypot(vh[0], vh[1]) / OmR
+    lam_free = -vh[2] / OmR
+    psi = y[4 * N]
+    lam0, lam1, lam2 = y[4 * N + 1], y[4 * N + 2], y[4 * N + 3]
+    rho_air = cfg[C_RHO]
+    aero = rho_air > 0.0 and Om != 0.0
+    ne = elem.shape[1]
+    mo, So, Io = cfg[C_MO], cfg[C_SO], cfg[C_IO]
+    mi, Si, Ii = cfg[C_MI], cfg[C_SI], cfg[C_II]
+    F = (0.0, 0.0, 0.0)
+    Mom = (0.0, 0.0, 0.0)
+    FA = (0.0, 0.0, 0.0)
+    MA = (0.0, 0.0, 0.0)
+    CT = 0.0
+    Cs = 0.0
+    Cc = 0.0
+    zero = (0.0, 0.0, 0.0)
+    for k in range(N):
+        pk = psi + 2.0 * math.pi * k / N
+        beta, zeta, bd, zd = y[k], y[N + k], y[2 * N + k], y[3 * N + k]
+        c, s = math.cos(pk), math.sin(pk)
+        th = u[U_TH0] - A * c - B * s - K1 * beta - K2 * zeta
+        thd = dt0 - (dA + B * Om) * c - (dB - A * Om) * s - K1 * bd - K2 * zd
+        thddc = ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om * Om) * c - (ddB - 2 * dA * Om - A * Omd - B * Om * Om) * s
+        pitch[0, k] = th
+        pitch[1, k] = thd
+        # ---- joint chain (kinematics.CHAINS) ----
+        X = (s, c, 0.0)
+        Y = (-c, s, 0.0)
+        Z = (0.0, 0.0, 1.0)
+        wb = (0.0, 0.0, -Om)
+        wdb = (0.0, 0.0, -Omd)
+        arm = _scale(e, Y)
+        o = arm
+        v = _cross(wb, arm)
+        acc = _add(_cross(wdb, arm), _cross(wb, v))
+        # first rotation (ζ for LFP, β otherwise), its axis a1 at o1 = o
+        if seq == 0:
+            a1 = Z
+            r1 = zd
+            ang1 = zeta
+            k1 = 2
+        else:
+            a1 = _scale(-1.0, X)
+            r1 = bd
+            ang1 = -beta
+            k1 = 0
+        rate = _scale(r1, a1)
+        wdb = _add(wdb, _cross(wb, rate))
+        wb = _add(wb, rate)
+        X, Y, Z = _rotate(X, Y, Z, k1, ang1)
+        o1 = o
+        # Δe segment body
+        in_o, in_v, in_acc, in_u, in_w, in_wd = o, v, acc, Y, wb, wdb
+        in_J1 = _cross(a1, Y)  # J0 = a1 × (o − o1) = 0
+        arm = _scale(de, Y)
+        wa = _cross(wb, arm)
+        o = _add(o, arm)
+        v = _add(v, wa)
+        acc = _add(acc, _add(_cross(wdb, arm), _cross(wb, wa)))
+        at = zero
+        ot = zero
+        if seq == 1:  # F-P-L: pitch bearing θ − θ_vpo about y, at the lag hinge (C16)
+            at = Y
+            ot = o
+            rate = _scale(thd, at)
+            wdb = _add(wdb, _add(_scale(thddc, at), _cross(wb, rate)))
+            wb = _add(wb, rate)
+            X, Y, Z = _rotate(X, Y, Z, 1, th - vpo)
+        if seq == 0:
+            a2 = _scale(-1.0, X)
+            r2 = bd
+            ang2 = -beta
+            k2 = 0
+        else:
+            a2 = Z
+            r2 = zd
+            ang2 = zeta
+            k2 = 2
+        rate = _scale(r2, a2)
+        wdb = _add(wdb, _cross(wb, rate))
+        wb = _add(wb, rate)
+        X, Y, Z = _rotate(X, Y, Z, k2, ang2)
+        u_ = Y
+        # Jacobians of the outboard body, ∂r/∂q = J0 + ρ J1
+        J0_1 = _cross(a1, _sub(o, o1))
+        J1_1 = _cross(a1, u_)
+        J1_2 = _cross(a2, u_)          # J0_2 = 0: the outer joint sits at o
+        if seq == 0:
+            Jb0, Jb1, Jz0, Jz1 = zero, J1_2, J0_1, J1_1
+        else:
+            Jb0, Jb1, Jz0, Jz1 = J0_1, J1_1, zero, J1_2
+        Cb0, Cb1, Cz0, Cz1 = Jb0, Jb1, Jz0, Jz1
+        if seq == 1:
+            Jt0 = _cross(at, _sub(o, ot))
+            Jt1 = _cross(at, u_)
+            Cb0, Cb1 = _axpy(Jb0, -K1, Jt0), _axpy(Jb1, -K1, Jt1)
+            Cz0, Cz1 = _axpy(Jz0, -K2, Jt0), _axpy(Jz1, -K2, Jt1)
+        # ---- bias accelerations a − g (dynamics.inertial_acceleration) ----
+        armh = _add(lhub, o)
+        wu = _cross(wb, u_)
+        B0 = _add(_add(_add(amg, _cross(wd, armh)), _add(_cross(w, _cross(w, armh)), _scale(2.0, _cross(w, v)))), acc)
+        B1 = _add(_add(_add(_cross(wd, u_), _cross(w, _cross(w, u_))), _scale(2.0, _cross(w, wu))),
+                  _add(_cross(wdb, u_), _cross(wb, wu)))
+        armi = _add(lhub, in_o)
+        wui = _cross(in_w, in_u)
+        I0 = _add(_add(_add(amg, _cross(wd, armi)), _add(_cross(w, _cross(w, armi)), _scale(2.0, _cross(w, in_v)))), in_acc)
+        I1 = _add(_add(_add(_cross(wd, in_u), _cross(w, _cross(w, in_u))), _scale(2.0, _cross(w, wui))),
+                  _add(_cross(in_wd, in_u), _cross(in_w, wui)))
+        # ---- equations (dynamics.assemble) ----
+        m00 = _seg(mo, So, Io, Jb0, Jb1, Cb0, Cb1)
+        m01 = _seg(mo, So, Io, Jb0, Jb1, Cz0, Cz1)
+        m10 = _seg(mo, So, Io, Jz0, Jz1, Cb0, Cb1)
+        m11 = _seg(mo, So, Io, Jz0, Jz1, Cz0, Cz1)
+        rb = -_seg(mo, So, Io, Jb0, Jb1, B0, B1)
+        rz = -_seg(mo, So, Io, Jz0, Jz1, B0, B1)
+        inner = Ii * _dot(in_J1, in_J1)  # the Δe segment's J0 is zero
+        if seq == 0:
+            rz -= Si * _dot(in_J1, I0) + Ii * _dot(in_J1, I1)
+            m11 += inner
+        else:
+            rb -= Si * _dot(in_J1, I0) + Ii * _dot(in_J1, I1)
+            m00 += inner
+        rb -= cfg[C_KB] * beta + cfg[C_CB] * bd
+        rz -= cfg[C_KZ] * zeta + cfg[C_CZ] * zd
+        # ---- aerodynamics per element ----
+        qb = 0.0
+        qz = 0.0
+        fk = zero
+        mk = zero
+        if aero:
+            pout = vpo if seq == 1 else th
+            sk, ck = math.sin(pk), math.cos(pk)
+            wbu = _cross(wb, u_)
+            for j in range(ne):
+                rr, rho_e, width, lifting, twist = elem[0, j], elem[1, j], elem[2, j], elem[3, j], elem[4, j]
+                pos = _axpy(o, rho_e, u_)
+                vel = _add(_add(_axpy(v, rho_e, wbu), vcg), _cross(w, _add(lhub, pos)))
+                xr = rr / R
+                li = lam0 + xr * (lam1 * sk + lam2 * ck)
+                rel = (vel[0] - wind[0], vel[1] - wind[1], vel[2] - wind[2] - OmR * li)
+                uT = _dot(rel, X)
+                uP = _dot(rel, Z)
+                U = math.sqrt(uT * uT + uP * uP)
+                alpha = math.atan2(uP, uT) + pout + twist
+                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U / cfg[C_SOUND])
+                qd = 0.5 * rho_air * cfg[C_CHORD] * width * U
+                dL = qd * cl * lifting
+                dD = qd * cd
+                D1 = dD * uT - dL * uP
+                L1 = dL * uT + dD * uP
+                f = (-D1 * X[0] - L1 * Z[0], -D1 * X[1] - L1 * Z[1], -D1 * X[2] - L1 * Z[2])
+                qb += _dot(f, Jb0) + rho_e * _dot(f, Jb1)
+                qz += _dot(f, Jz0) + rho_e * _dot(f, Jz1)
+                fk = _add(fk, f)
+                mk = _add(mk, _cross(pos, f))
+                dT = -f[2]
+                CT += dT
+                Cs += dT * xr * sk
+                Cc += dT * xr * ck
+        rb += qb
+        rz += qz
+        det = m00 * m11 - m01 * m10
+        bdd = (m11 * rb - m01 * rz) / det
+        zdd = (m00 * rz - m10 * rb) / det
+        dy[k] = bd
+        dy[N + k] = zd
+        dy[2 * N + k] = bdd
+        dy[3 * N + k] = zdd
+        if want_loads:
+            # a − g = bias + Σ Ĵ q̈ per segment; F −= ∫(a − g)dm, M −= ∫ r × (a − g) dm (Rotor.hub_loads)
+            X0 = _axpy(_axpy(B0, bdd, Cb0), zdd, Cz0)
+            X1 = _axpy(_axpy(B1, bdd, Cb1), zdd, Cz1)
+            qin = zdd if seq == 0 else bdd
+            Y0 = I0
+            Y1 = _axpy(I1, qin, in_J1)
+            FA = _add(FA, fk)
+            MA = _add(MA, mk)
+            fk = _sub(fk, _add(_add(_scale(mo, X0), _scale(So, X1)), _add(_scale(mi, Y0), _scale(Si, Y1))))
+            mo_ = _add(_add(_scale(mo, _cross(o, X0)), _scale(So, _add(_cross(o, X1), _cross(u_, X0)))), _scale(Io, _cross(u_, X1)))
+            mi_ = _add(_add(_scale(mi, _cross(in_o, Y0)), _scale(Si, _add(_cross(in_o, Y1), _cross(in_u, Y0)))), _scale(Ii, _cross(in_u, Y1)))
+            mk = _sub(mk, _add(mo_, mi_))
+            F = _add(F, fk)
+            Mom = _add(Mom, mk)
+    norm = rho_air * math.pi * R * R * OmR * OmR if rho_air > 0.0 else 1.0
+    CT /= norm
+    Cs /= norm
+    Cc /= norm
+    dy[4 * N] = Om
+    tmp = np.empty(3)
+    _inflow_rates(model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, abs(Om), tmp)
+    dy[4 * N + 1] = tmp[0]
+    dy[4 * N + 2] = tmp[1]
+    dy[4 * N + 3] = tmp[2]
+    for i in range(3):
+        out[O_F + i] = F[i]
+        out[O_M + i] = Mom[i]
+        out[O_FA + i] = FA[i]
+        out[O_MA + i] = MA[i]
+    out[O_CT] = CT
+    out[O_CS] = Cs
+    out[O_CC] = Cc
+    out[O_MU] = mu
+    out[O_LF] = lam_free
+
+
+@_njit
+def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
+    """n classical RK4 steps of dt; U holds the inputs at t0, t0 + dt/2, t0 + dt, ... (2n + 1 rows)."""
+    m = y.size
+    N = icfg[1]
+    k1 = np.empty(m)
+    k2 = np.empty(m)
+    k3 = np.empty(m)
+    k4 = np.empty(m)
+    tmp = np.empty(m)
+    out = np.empty(NO)
+    pitch = np.empty((2, N))
+    y = y.copy()
+    for step in range(n):
+        u0, um, u1 = U[2 * step], U[2 * step + 1], U[2 * step + 2]
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, False)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * dt * k1[i]
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, False)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * dt * k2[i]
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, False)
+        for i in range(m):
+            tmp[i] = y[i] + dt * k3[i]
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, False)
+        for i in range(m):
+            y[i] = y[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        y[4 * N] = y[4 * N] % (2.0 * math.pi)
+    return y

@@ -1,0 +1,71 @@
+"""The compiled kernel against the numpy reference path (DESIGN §1: compiled and reference agree).
+
+Both compute the same sums in nearly the same order; 1e-12 relative leaves room only for
+round-off. Checked for every sequence, both airfoil models and every inflow model, with all
+aircraft-motion inputs, couplings and cyclic rates non-zero.
+"""
+import numpy as np
+import pytest
+
+from rotor_dynamics.core import kernel
+from rotor_dynamics.core.dynamics import Motion
+from rotor_dynamics.core.rotor import Rotor, RotorInputs
+
+pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed")
+
+
+def _inputs(rng):
+    v = lambda s: rng.uniform(-s, s, 3)
+    return RotorInputs(motion=Motion(velocity=v(40), acceleration=v(5), omega=v(0.5), omega_dot=v(1), gravity=v(9.8)),
+                       rotor_speed=27.0 + rng.uniform(-2, 2), rotor_accel=rng.uniform(-3, 3),
+                       collective=0.2, lateral_cyclic=rng.uniform(-0.05, 0.05), longitudinal_cyclic=rng.uniform(-0.05, 0.05),
+                       control_rates=v(0.2), control_accels=v(0.5), wind=v(5))
+
+
+CASES = [
+    {"hinge_sequence": "LFP", "hinge_separation": 0.2, "inflow_model": "pitt_peters"},
+    {"hinge_sequence": "FPL", "hinge_separation": 0.3, "inflow_model": "uniform", "pitch_flap_coupling": 0.3,
+     "pitch_lag_coupling": -0.2, "lag_hinge_pitch_offset": 0.05, "lag_damper": 2000.0, "flap_spring": 1e4},
+    {"hinge_sequence": "FLP", "hinge_separation": 0.25, "inflow_model": "prescribed", "airfoil_table": "naca0012_tn3361.csv",
+     "num_blades": 5, "lag_spring": 3e4},
+    {"hinge_sequence": "FPL", "num_blades": 3, "air_density": 0.0},
+]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_kernel_matches_numpy_reference(case):
+    rng = np.random.default_rng(7)
+    rotor = Rotor(case)
+    rotor.hub_offset = np.array([0.4, -0.2, -1.7])
+    N = rotor.N
+    for _ in range(10):
+        y = rotor.initial_state()
+        y[:N] = rng.uniform(-0.3, 0.3, N)
+        y[N:2 * N] = rng.uniform(-0.3, 0.3, N)
+        y[2 * N:4 * N] = rng.uniform(-2, 2, 2 * N)
+        y[4 * N] = rng.uniform(0, 6.28)
+        y[4 * N + 1:] = [0.05, 0.01, -0.02]
+        u = _inputs(rng)
+        ref = rotor.derivatives(y, u)
+        loads = rotor.hub_loads(y, u)
+        dy, out, pitch = rotor.fast_evaluate(y, rotor.input_vector(u))
+        scale = np.abs(ref) + 1e-6 * np.max(np.abs(ref))
+        assert np.all(np.abs(dy - ref) <= 1e-12 * np.maximum(scale, 1.0)), np.max(np.abs(dy - ref) / np.maximum(scale, 1.0))
+        for got, want in ((out[kernel.O_F:kernel.O_F + 3], loads.force), (out[kernel.O_M:kernel.O_M + 3], loads.moment)):
+            assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want))), (got, want)
+
+
+def test_kernel_integration_matches_rk4_reference():
+    rotor = Rotor({"hinge_sequence": "FPL", "hinge_separation": 0.2, "inflow_model": "pitt_peters"})
+    u = RotorInputs(motion=Motion(velocity=np.array([30.0, 2.0, 1.0]), omega=np.array([0.1, -0.05, 0.02]),
+                                  gravity=np.array([0.5, 0.0, 9.8])),
+                    rotor_speed=27.0, rotor_accel=0.5, collective=0.3, longitudinal_cyclic=0.02,
+                    control_rates=np.array([0.01, 0.0, 0.02]))
+    y0 = rotor.initial_state()
+    dt, n = rotor.time_step(u.rotor_speed), 72
+    U = np.tile(rotor.input_vector(u), (2 * n + 1, 1))
+    fast = rotor.integrate(y0, dt, n, U)
+    ref = y0
+    for k in range(n):
+        ref = rotor.step(ref, k * dt, dt, lambda t: u)
+    assert np.allclose(fast, ref, rtol=1e-11, atol=1e-11)
