@@ -125,7 +125,7 @@ SCHEMA: tuple[Param, ...] = (
     Param("drag_coefficients", "double_array", [0.008, 0.0, 0.4], "", "[d0, d1, d2]: c_d = d0 + d1*alpha + d2*alpha^2 near zero lift (built-in airfoil)", length=3),
     Param("airfoil_table", "string", "", "path", "optional CSV table of c_l, c_d over alpha (deg) and optionally Mach; empty: built-in model"),
     Param("num_elements", "integer", 20, "", "blade elements (Gauss-Legendre stations) per blade", min=1, max=400),
-    Param("inflow_model", "string", "uniform", "", "induced velocity: prescribed, uniform (momentum/Glauert) or pitt_peters", choices=("prescribed", "uniform", "pitt_peters"), restart=True),
+    Param("inflow_model", "string", "uniform", "", "induced velocity: prescribed, uniform (momentum/Glauert) or pitt_peters", choices=("prescribed", "uniform", "pitt_peters")),
     Param("inflow_ratio", "double", 0.05, "", "induced inflow ratio lambda_i = v_i/(Omega R) for prescribed (positive down through the disc); initial value otherwise"),
     Param("rotor_speed", "double", 27.0, "rad/s", "nominal Omega (overridden by the rotor joint of controls)", min=0.0),
     Param("rotation_direction", "string", "ccw", "", "sense of rotation seen from above: ccw or cw (cw is the mirror image)", choices=("ccw", "cw")),
@@ -201,3 +201,27 @@ class ParameterSet:
 
     def __getitem__(self, k: str) -> Any:
         return self.values[k]
+
+
+def _fmt_default(p: Param) -> str:
+    v = p.default
+    if p.type == "double":
+        return f"{v:.6g}"
+    if p.type == "double_array":
+        return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
+    if p.type == "string":
+        return f"`{v}`" if v else '""'
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def markdown_table() -> str:
+    """The parameter table of the README, generated from SCHEMA so that the two cannot drift."""
+    rows = ["| name | type | unit | default | allowed | meaning |", "|---|---|---|---|---|---|"]
+    for p in SCHEMA:
+        extra = " Restarts the blade states." if p.restart else ""
+        rows.append(f"| `{p.name}` | {p.type} | {p.unit or '–'} | {_fmt_default(p)} | {p.range_text()} | {p.description}.{extra} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":  # python -m rotor_dynamics.core.schema > table.md
+    print(markdown_table())
