@@ -91,29 +91,33 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+W_SATURATED = 1.0 / (1.0 + math.exp(50.0))
+
+
 @_njit
 def _weight(x, limit, width):
+    """airfoil._attached_weight: 1/(1 + e^z), z = (|x| − limit)/(width/2) clipped to ±50."""
     z = (abs(x) - limit) / (0.5 * width)
-    if z > 50.0:
-        z = 50.0
-    elif z < -50.0:
-        z = -50.0
+    if z >= 50.0:
+        return W_SATURATED
+    if z <= -50.0:
+        return 1.0  # 1/(1 + e^-50) rounds to 1
     return 1.0 / (1.0 + math.exp(z))
 
 
 @_njit
-def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach):
+def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sa, ca):
+    """(c_l, c_d) at α (sa, ca = sin α, cos α, precomputed by the caller)."""
     if kind == 0:  # airfoil.BuiltinAirfoil
-        al = _wrap(alpha)
-        ar = _wrap(al - math.pi)
+        al = alpha if -math.pi <= alpha < math.pi else _wrap(alpha)
+        ar = al + math.pi if al < 0.0 else al - math.pi
         w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
         wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
         wf = 1.0 - w0 - wr
         a = cfg[C_LIFT]
-        cl = w0 * a * al + wr * (0.5 * a) * ar + wf * math.sin(2.0 * al)
-        cd = (w0 * (cfg[C_D0] + cfg[C_D1] * al + cfg[C_D2] * al * al)
-              + wr * (cfg[C_D0] - cfg[C_D1] * ar + cfg[C_D2] * ar * ar)
-              + wf * (cfg[C_D0] + 2.0 * math.sin(al) ** 2))
+        d0, d1, d2 = cfg[C_D0], cfg[C_D1], cfg[C_D2]
+        cl = w0 * a * al + wr * (0.5 * a) * ar + wf * (2.0 * sa * ca)
+        cd = w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar) + wf * (d0 + 2.0 * sa * sa)
         return cl, cd
     # airfoil.TableAirfoil: bilinear, periodic α, clamped Mach
     al = _wrap(alpha)
@@ -319,33 +323,56 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
         if aero:
             pout = vpo if seq == 1 else th
             sk, ck = math.sin(pk), math.cos(pk)
-            wbu = _cross(wb, u_)
+            # Everything along the blade is affine in ρ: project once per blade, then the element
+            # loop is scalar (u_T = T0 + ρ T1 − ΩR λ_i X_z, u_P likewise; Q = −D1 (X·J) − L1 (Z·J)).
+            base = _sub(_add(_add(v, vcg), _cross(w, _add(lhub, o))), wind)
+            slope = _add(_cross(wb, u_), _cross(w, u_))
+            T0, T1, P0, P1 = _dot(base, X), _dot(slope, X), _dot(base, Z), _dot(slope, Z)
+            xb0, xb1, zb0, zb1 = _dot(X, Jb0), _dot(X, Jb1), _dot(Z, Jb0), _dot(Z, Jb1)
+            xz0, xz1, zz0, zz1 = _dot(X, Jz0), _dot(X, Jz1), _dot(Z, Jz0), _dot(Z, Jz1)
+            qfac = 0.5 * rho_air * cfg[C_CHORD]
+            inv_a = 1.0 / cfg[C_SOUND]
+            sp, cp = math.sin(pout), math.cos(pout)
+            sD1 = 0.0
+            sL1 = 0.0
+            sD1r = 0.0
+            sL1r = 0.0
             for j in range(ne):
-                rr, rho_e, width, lifting, twist = elem[0, j], elem[1, j], elem[2, j], elem[3, j], elem[4, j]
-                pos = _axpy(o, rho_e, u_)
-                vel = _add(_add(_axpy(v, rho_e, wbu), vcg), _cross(w, _add(lhub, pos)))
-                xr = rr / R
-                li = lam0 + xr * (lam1 * sk + lam2 * ck)
-                rel = (vel[0] - wind[0], vel[1] - wind[1], vel[2] - wind[2] - OmR * li)
-                uT = _dot(rel, X)
-                uP = _dot(rel, Z)
+                rho_e, width, lifting, twist = elem[1, j], elem[2, j], elem[3, j], elem[4, j]
+                xr = elem[0, j] / R
+                li = OmR * (lam0 + xr * (lam1 * sk + lam2 * ck))
+                uT = T0 + rho_e * T1 - li * X[2]
+                uP = P0 + rho_e * P1 - li * Z[2]
                 U = math.sqrt(uT * uT + uP * uP)
                 alpha = math.atan2(uP, uT) + pout + twist
-                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U / cfg[C_SOUND])
-                qd = 0.5 * rho_air * cfg[C_CHORD] * width * U
+                # sin α, cos α by angle addition: φ from (u_T, u_P)/U, the pitch from per-blade and
+                # per-element (twist) constants, saving two transcendental calls per element
+                if U > 0.0:
+                    sf, cf = uP / U, uT / U
+                else:
+                    sf, cf = 0.0, 1.0
+                st = sp * elem[6, j] + cp * elem[5, j]
+                ct = cp * elem[6, j] - sp * elem[5, j]
+                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a,
+                                  sf * ct + cf * st, cf * ct - sf * st)
+                qd = qfac * width * U
                 dL = qd * cl * lifting
                 dD = qd * cd
                 D1 = dD * uT - dL * uP
                 L1 = dL * uT + dD * uP
-                f = (-D1 * X[0] - L1 * Z[0], -D1 * X[1] - L1 * Z[1], -D1 * X[2] - L1 * Z[2])
-                qb += _dot(f, Jb0) + rho_e * _dot(f, Jb1)
-                qz += _dot(f, Jz0) + rho_e * _dot(f, Jz1)
-                fk = _add(fk, f)
-                mk = _add(mk, _cross(pos, f))
-                dT = -f[2]
+                qb -= D1 * (xb0 + rho_e * xb1) + L1 * (zb0 + rho_e * zb1)
+                qz -= D1 * (xz0 + rho_e * xz1) + L1 * (zz0 + rho_e * zz1)
+                sD1 += D1
+                sL1 += L1
+                sD1r += rho_e * D1
+                sL1r += rho_e * L1
+                dT = D1 * X[2] + L1 * Z[2]
                 CT += dT
                 Cs += dT * xr * sk
                 Cc += dT * xr * ck
+            fk = (-sD1 * X[0] - sL1 * Z[0], -sD1 * X[1] - sL1 * Z[1], -sD1 * X[2] - sL1 * Z[2])
+            fr = (-sD1r * X[0] - sL1r * Z[0], -sD1r * X[1] - sL1r * Z[1], -sD1r * X[2] - sL1r * Z[2])
+            mk = _add(_cross(o, fk), _cross(u_, fr))   # Σ (o + ρu) × f
         rb += qb
         rz += qz
         det = m00 * m11 - m01 * m10

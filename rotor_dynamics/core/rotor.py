@@ -128,7 +128,8 @@ class Rotor:
         self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
                                K.INFLOW_CODES[p["inflow_model"]]], dtype=np.int64)
         el = self.elem
-        self._elem = np.ascontiguousarray(np.stack([el.r, el.rho, el.width, el.lifting, el.twist]))
+        self._elem = np.ascontiguousarray(np.stack([el.r, el.rho, el.width, el.lifting, el.twist,
+                                                     np.sin(el.twist), np.cos(el.twist)]))
         if table:
             af = self.airfoil
             self._table = (af.alpha.copy(), af.mach.copy(), np.ascontiguousarray(af.cl), np.ascontiguousarray(af.cd))
