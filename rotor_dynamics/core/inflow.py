@@ -6,7 +6,8 @@ of rotation). The states are integrated with the blade states, in rotor time τ 
 
     M λ' + V L⁻¹ λ = (C_T, C_s, C_c)
 
-C_T = T/(ρπR²(ΩR)²) is the aerodynamic thrust coefficient, C_s and C_c the first-harmonic moments
+C_T = T/(ρπR²(ΩR)²) is the aerodynamic thrust coefficient (the rotor passes C_T/B²: momentum
+through the effective disc πB²R² of REFERENCE-DATA §1.5, so hover λ0 = √(C_T/2)/B), C_s and C_c the first-harmonic moments
 of the aerodynamic thrust, C_s = Σ dT (r/R) sin ψ /(ρπR²(ΩR)²), C_c likewise with cos ψ (so a
 positive C_c is more thrust over the rear of the disc). With this sign choice the apparent masses
 and the diagonal gains are positive, and the wake-skew coupling is antisymmetric:

@@ -31,8 +31,8 @@ U_V, U_A, U_W, U_WD, U_G, U_OM, U_OMD, U_TH0, U_A1S, U_B1S, U_RATES, U_ACCS, U_W
 NU = 29
 # scalar configuration
 (C_E, C_DE, C_MO, C_SO, C_IO, C_MI, C_SI, C_II, C_KB, C_KZ, C_CB, C_CZ, C_K1, C_K2, C_VPO, C_R, C_CHORD,
- C_RHO, C_SOUND, C_LIFT, C_D0, C_D1, C_D2, C_LX, C_LY, C_LZ, C_STALL, C_RSTALL, C_BLEND) = range(29)
-NC = 29
+ C_RHO, C_SOUND, C_LIFT, C_D0, C_D1, C_D2, C_LX, C_LY, C_LZ, C_STALL, C_RSTALL, C_BLEND, C_TIPB2) = range(30)
+NC = 30
 SEQ_CODES = {"LFP": 0, "FPL": 1, "FLP": 2}
 INFLOW_CODES = {"prescribed": 0, "uniform": 1, "pitt_peters": 2}
 # outputs of one evaluation
@@ -403,7 +403,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     Cc /= norm
     dy[4 * N] = Om
     tmp = np.empty(3)
-    _inflow_rates(model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, abs(Om), tmp)
+    _inflow_rates(model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT / cfg[C_TIPB2], Cs, Cc, mu, lam_free, abs(Om), tmp)
     dy[4 * N + 1] = tmp[0]
     dy[4 * N + 2] = tmp[1]
     dy[4 * N + 3] = tmp[2]

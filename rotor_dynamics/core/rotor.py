@@ -123,6 +123,7 @@ class Rotor:
         cfg[K.C_D0], cfg[K.C_D1], cfg[K.C_D2] = p["drag_coefficients"]
         cfg[K.C_LX:K.C_LZ + 1] = self._hub_offset
         cfg[K.C_STALL], cfg[K.C_RSTALL], cfg[K.C_BLEND] = STALL_ANGLE, REVERSE_STALL_ANGLE, BLEND_WIDTH
+        cfg[K.C_TIPB2] = p["tip_loss_factor"] ** 2
         table = isinstance(self.airfoil, TableAirfoil)
         self._cfg = cfg
         self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
@@ -275,7 +276,9 @@ class Rotor:
         Cc = (dT * xr[None, :] * np.cos(psi_k)[:, None]).sum() / norm
         coeffs = np.array([CT, Cs, Cc])
         model = p["inflow_model"] if rho_air > 0.0 else "prescribed"
-        lam_dot = inflow_mod.inflow_rates(model, lam, coeffs, mu, lam_free, abs(Om))
+        # Momentum through the effective disc πB²R² (tip loss, REFERENCE-DATA §1.5): hover λ0 = √(C_T/2)/B.
+        forcing = coeffs * np.array([1.0 / p["tip_loss_factor"] ** 2, 1.0, 1.0])
+        lam_dot = inflow_mod.inflow_rates(model, lam, forcing, mu, lam_free, abs(Om))
         return Evaluation(sysm, acc, theta, theta_d, psi_k, force, pos, alpha, mach, q_aero, coeffs, lam_dot, mu, lam_free)
 
     def derivatives(self, y: np.ndarray, u: RotorInputs) -> np.ndarray:
