@@ -2,11 +2,11 @@
 
     cd /work/main && .venv/bin/python bench/bench_rhs.py [--repeats 7] [--calls 200]
 
-For num_blades 2..7 x num_elements 10, 20, 40 (aerodynamics on, every other parameter at its
-default) it prints
-  * the cost of one rotor.derivatives call,
-  * the cost of one simulated second with rotor.step (RK4 at the default azimuth step, so
-    Ω/azimuth_step steps of 4 right-hand-side calls each),
+For num_blades 2..7 x num_elements 10, 20, 40, 80 (aerodynamics on, every other parameter at
+its default) it prints, for the numpy reference path and for the compiled kernel,
+  * the cost of one right-hand-side call (rotor.derivatives / kernel.evaluate),
+  * the cost of one simulated second of RK4 at the default azimuth step (rotor.step /
+    rotor.integrate: Ω/azimuth_step steps of 4 right-hand-side calls each),
 with their ratios to the 4 x 20 case (the default rotor), and the real-time factor (simulated
 seconds per CPU second, single thread). Each figure is the median over
 `repeats` timings of a batch (time.perf_counter), divided by the batch size.
@@ -28,7 +28,7 @@ from rotor_dynamics.core.dynamics import Motion  # noqa: E402
 from rotor_dynamics.core.rotor import Rotor, RotorInputs  # noqa: E402
 
 BLADES = range(2, 8)
-ELEMENTS = (10, 20, 40)
+ELEMENTS = (10, 20, 40, 80)
 
 
 def inputs(rotor: Rotor) -> RotorInputs:
@@ -69,7 +69,13 @@ def measure(N: int, n_el: int, calls: int, repeats: int) -> tuple[float, float, 
     f = lambda t: u
     step, _ = timings(lambda: rotor.step(y, 0.0, dt, f), max(1, calls // 4), repeats)
     per_sim_second = step / dt  # steps per simulated second = 1/dt
-    return rhs, rhs_min, per_sim_second
+    row = rotor.input_vector(u)
+    k_rhs, _ = timings(lambda: rotor.fast_evaluate(y, row, loads=False), calls * 20, repeats)
+    n = int(round(1.0 / dt))  # one simulated second
+    U = np.tile(row, (2 * n + 1, 1))
+    k_sim, _ = timings(lambda: rotor.integrate(y, dt, n, U), 2, repeats)
+    k_sim *= 1.0 / (n * dt)
+    return rhs, rhs_min, per_sim_second, k_rhs, k_sim
 
 
 def main() -> None:
@@ -78,19 +84,24 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=200)
     a = ap.parse_args()
     results = {(N, n): measure(N, n, a.calls, a.repeats) for N in BLADES for n in ELEMENTS}
-    rhs_ref, _, sim_ref = results[(4, 20)]
+    rhs_ref, _, sim_ref, krhs_ref, ksim_ref = results[(4, 20)]
     d = Rotor().params
     print(f"rotor.derivatives and rotor.step cost, median of {a.repeats} x {a.calls} calls "
           f"(aerodynamics on; Ω = {d['rotor_speed']} rad/s, azimuth step {math.degrees(d['azimuth_step']):g}°, "
           f"{d['rotor_speed'] / d['azimuth_step']:.1f} RK4 steps per simulated second)")
     print("(median; 'min' is the fastest batch, less sensitive to other load on the machine)")
-    print(f"{'blades':>6} {'elements':>8} | {'us/call':>9} {'min':>7} {'x 4x20':>7} | {'ms/sim s':>9} {'x 4x20':>7} {'realtime x':>10}")
-    print("-" * 77)
-    for (N, n), (rhs, rmin, sim) in results.items():
+    print(f"{'':>15} | {'numpy reference':^44} | {'compiled kernel':^46}")
+    print(f"{'blades':>6} {'elements':>8} | {'us/call':>9} {'min':>7} {'x 4x20':>7} | {'ms/sim s':>9} {'x RT':>7} | "
+          f"{'us/call':>8} {'ns/b*el':>8} {'x 4x20':>7} | {'ms/sim s':>9} {'x RT':>8}")
+    print("-" * 115)
+    for (N, n), (rhs, rmin, sim, krhs, ksim) in results.items():
         print(f"{N:>6} {n:>8} | {rhs * 1e6:>9.1f} {rmin * 1e6:>7.1f} {rhs / rhs_ref:>7.2f} | "
-              f"{sim * 1e3:>9.1f} {sim / sim_ref:>7.2f} {1.0 / sim:>10.2f}")
-    print(f"\ndefault rotor (4 blades x 20 elements): {rhs_ref * 1e6:.1f} us per derivatives call, "
-          f"{sim_ref * 1e3:.1f} ms of CPU per simulated second ({1.0 / sim_ref:.1f}x real time)")
+              f"{sim * 1e3:>9.1f} {1.0 / sim:>7.2f} | {krhs * 1e6:>8.2f} {krhs * 1e9 / (N * n):>8.1f} "
+              f"{krhs / krhs_ref:>7.2f} | {ksim * 1e3:>9.2f} {1.0 / ksim:>8.1f}")
+    print(f"\ndefault rotor (4 blades x 20 elements): numpy {rhs_ref * 1e6:.1f} us per call, "
+          f"{sim_ref * 1e3:.1f} ms per simulated second ({1.0 / sim_ref:.1f}x real time); kernel "
+          f"{krhs_ref * 1e6:.2f} us per call, {ksim_ref * 1e3:.2f} ms per simulated second "
+          f"({1.0 / ksim_ref:.0f}x real time); speed-up {sim_ref / ksim_ref:.0f}x")
 
 
 if __name__ == "__main__":
