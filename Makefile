@@ -1,4 +1,5 @@
 # make test: on a fresh machine with only python3, build .venv and run the whole suite.
+# make demo DEMO_ARGS=--force replaces earlier results in demo_output/.
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -23,7 +24,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q test
 
 demo: $(STAMP)
-	$(BIN)/rotor-dynamics-demo --output demo_output
+	$(BIN)/rotor-dynamics-demo --output demo_output $(DEMO_ARGS)
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_rhs.py

@@ -2,7 +2,7 @@
 # manuals (REFERENCE-DATA.md §2.2); no sourced hinge offsets or blade inertia exist here, so every
 # number marked ASSUMED is synthetic: the set exercises the theta-in-the-kinematics terms of the
 # F-P-L equations (eqs. 8-18, 29-30), it does not represent the aircraft.
-rotor_dynamics:
+/**/rotor_dynamics:
   ros__parameters:
     hinge_sequence: FPL
     num_blades: 3

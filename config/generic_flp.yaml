@@ -2,7 +2,7 @@
 # cross-checked against mscsim uh60_fdm.xml; see shared REFERENCE-DATA.md §2.1 for every source.
 # with a flap hinge at 1.25 ft and the lag hinge 0.75 ft outboard of it (no sourced F-L-P hub data exists).
 # GenHel's UH-60 reference:
-rotor_dynamics:
+/**/rotor_dynamics:
   ros__parameters:
     hinge_sequence: FLP
     num_blades: 4

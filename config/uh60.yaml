@@ -1,7 +1,7 @@
 # UH-60A Black Hawk main rotor after GenHel (J-GenHel H60_constants.jl, Howlett NASA CR-166309),
 # cross-checked against mscsim uh60_fdm.xml; see shared REFERENCE-DATA.md §2.1 for every source.
 # L-F-P with colocated elastomeric hinges (Δe = 0).
-rotor_dynamics:
+/**/rotor_dynamics:
   ros__parameters:
     hinge_sequence: LFP
     num_blades: 4

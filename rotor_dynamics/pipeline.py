@@ -23,14 +23,12 @@ an exact fraction) with `grid_index(t, rate)` the last k whose t_k <= t.
 from __future__ import annotations
 
 import math
-from collections import deque
 from fractions import Fraction
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .core.dynamics import Motion
 from .core import kernel
 from .core.rotor import Rotor, RotorInputs
 from .core.schema import BY_NAME, validate

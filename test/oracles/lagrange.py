@@ -33,7 +33,6 @@ Interface: see INTERFACE.md.
 from __future__ import annotations
 
 import functools
-import math
 import time
 
 import numpy as np

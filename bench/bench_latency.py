@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""Input-to-output latency of the rotor_dynamics node at 200 Hz input (run by hand).
+
+    .venv/bin/python bench/bench_latency.py [--rate 200] [--duration 10] [--params-file config/uh60.yaml]
+                                            [--set publish_rate=50 ...]
+
+Starts the node as a separate process exactly as a user would (the venv's `rotor_dynamics_node`
+with `--ros-args --params-file ...`), publishes `odom` and `imu` at --rate Hz (sensor-data QoS)
+and `controls` at 50 Hz, all stamped with the current system time, and subscribes to
+`hub_wrench`. Every clock is the same system clock, so stamps and wall times are comparable.
+
+Definitions (all times in the test process, system clock):
+
+- **input-to-output latency** of input sample i (an odom+IMU pair stamped t_i, published at wall
+  time p_i): r_k − p_i, where r_k is the arrival time of the first `hub_wrench` whose header stamp
+  s_k >= t_i, i.e. the first output that can contain that measurement. It includes the wait for
+  the next output instant of the grid k/publish_rate (on average half an output period), the
+  phase of the node's timer relative to that grid, the computation and both transports.
+- **output delay** of output k: r_k − s_k, the time from the output instant to its arrival
+  (timer phase + computation + transport), i.e. how stale an output is when it arrives.
+
+ROTOR_DYNAMICS_NODE=/path/to/executable benchmarks another build of the node (e.g. the one in a
+colcon install/ tree). The first --warmup seconds are discarded. Prints count, p50, p99 and max of both, the achieved
+output rate and the node's real-time factor from /diagnostics.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--rate", type=float, default=200.0, help="odom and IMU rate, Hz")
+    ap.add_argument("--duration", type=float, default=10.0, help="measured seconds")
+    ap.add_argument("--warmup", type=float, default=2.0, help="discarded seconds at the start")
+    ap.add_argument("--params-file", default=str(ROOT / "config" / "uh60.yaml"))
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="-p override for the node")
+    ap.add_argument("--collective", type=float, default=0.32)
+    args = ap.parse_args(argv)
+
+    os.environ.setdefault("ROS_DOMAIN_ID", "65")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Imu, JointState
+
+    exe = Path(os.environ.get("ROTOR_DYNAMICS_NODE", Path(sys.executable).parent / "rotor_dynamics_node"))
+    cmd = [str(exe), "--ros-args", "--params-file", args.params_file]
+    for s in args.set:
+        cmd += ["-p", s.replace("=", ":=", 1)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("latency_bench", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    odom_pub = node.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+    imu_pub = node.create_publisher(Imu, "imu", qos_profile_sensor_data)
+    ctl_pub = node.create_publisher(JointState, "controls", 10)
+    inputs: list[tuple[int, float]] = []        # (stamp ns, publish wall time s)
+    outputs: list[tuple[int, float]] = []       # (stamp ns, arrival wall time s)
+    rtf: list[str] = []
+    measuring = [False]
+
+    def wall_ns() -> int:
+        return time.time_ns()
+
+    def on_wrench(m: WrenchStamped) -> None:
+        outputs.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.time()))
+
+    def on_diag(m: DiagnosticArray) -> None:
+        for s in m.status:
+            if s.name.endswith("real-time factor"):
+                rtf.append(s.message)
+
+    node.create_subscription(WrenchStamped, "hub_wrench", on_wrench, 100)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    n_tick = [0]
+
+    def publish() -> None:
+        t = wall_ns()
+        o = Odometry()
+        o.header.stamp.sec, o.header.stamp.nanosec = divmod(t, 1_000_000_000)
+        o.pose.pose.orientation.w = 1.0
+        i = Imu()
+        i.header.stamp = o.header.stamp
+        i.linear_acceleration.z = 9.80665
+        odom_pub.publish(o)
+        imu_pub.publish(i)
+        if n_tick[0] % max(1, int(round(args.rate / 50))) == 0:
+            c = JointState()
+            c.header.stamp = o.header.stamp
+            c.name = ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
+            c.position = [args.collective, 0.0, 0.0, 0.0]
+            c.velocity = [0.0, 0.0, 0.0, 27.0]
+            ctl_pub.publish(c)
+        n_tick[0] += 1
+        if measuring[0]:
+            inputs.append((t, time.time()))
+
+    node.create_timer(1.0 / args.rate, publish)
+    try:
+        deadline = time.monotonic() + 120.0
+        while not outputs and time.monotonic() < deadline and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        if not outputs:
+            print("no output from the node:", proc.poll(), file=sys.stderr)
+            return 1
+        end_warm = time.monotonic() + args.warmup
+        while time.monotonic() < end_warm:
+            ex.spin_once(timeout_sec=0.01)
+        outputs.clear()
+        measuring[0] = True
+        t_start = time.monotonic()
+        end = t_start + args.duration
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        measuring[0] = False
+        span = time.monotonic() - t_start
+        tail = time.monotonic() + 0.5          # outputs for the last inputs
+        while time.monotonic() < tail:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+    out = np.array(outputs, dtype=object)
+    o_stamp = np.array([s for s, _ in outputs], dtype=np.int64)
+    o_arr = np.array([r for _, r in outputs])
+    order = np.argsort(o_stamp, kind="stable")
+    o_stamp, o_arr = o_stamp[order], o_arr[order]
+    lat = []
+    for t_i, p_i in inputs:
+        k = np.searchsorted(o_stamp, t_i, side="left")
+        if k < len(o_stamp):
+            lat.append(o_arr[k] - p_i)
+    lat = np.array(lat) * 1e3
+    delay = (o_arr - o_stamp / 1e9) * 1e3
+    n_out = int(np.sum(o_stamp / 1e9 <= o_stamp[0] / 1e9 + span)) if len(out) else 0
+
+    def stats(x):
+        return f"n={len(x)}  p50={np.percentile(x, 50):7.2f} ms  p99={np.percentile(x, 99):7.2f} ms  max={np.max(x):7.2f} ms"
+
+    print(f"input {args.rate:g} Hz odom+imu for {span:.1f} s; node: {' '.join(cmd[1:])}")
+    print(f"input-to-output latency: {stats(lat)}")
+    print(f"output delay           : {stats(delay)}")
+    print(f"output rate            : {n_out / span:.1f} Hz")
+    print(f"real-time factor       : {rtf[-1] if rtf else 'n/a'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

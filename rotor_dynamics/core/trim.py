@@ -1,0 +1,475 @@
+"""Trim: collective, cyclic and fuselage attitude for a requested steady flight.
+
+    >>> from rotor_dynamics.config import load_parameters
+    >>> from rotor_dynamics.core.trim import FlightCondition, trim
+    >>> res = trim(load_parameters(["uh60"]), FlightCondition(speed=61.7, weight=71_172.0, drag_area=2.3))
+    >>> res.collective, res.longitudinal_cyclic, res.pitch, res.aero_thrust, res.converged
+
+What is balanced (the trim target, fixed by this module)
+--------------------------------------------------------
+The rotor is trimmed *alone*: there is no fuselage, tail rotor or stabilator model. The rest of
+the aircraft contributes its mass and, optionally, an isotropic parasite drag
+``½ ρ f |v| v`` (``drag_area`` f, m²). In the default *free-attitude* mode the unknowns are
+
+    x = (θ0, A1s, B1s, pitch, roll)     (collective, lateral and longitudinal cyclic, fuselage attitude)
+
+and the five equations are
+
+    mean hub force (3 components, base frame)  =  (m − N m_b) (a − g) + ½ ρ f |v| v
+    mean hub pitch and roll moment              =  0          (target="hub_moment", default)
+      or first-harmonic flapping a1 = b1 = 0 relative to the shaft        (target="flapping")
+
+with m the aircraft mass (``weight``/g, blades included), N m_b the blade mass (its weight and
+inertia are already inside the hub force the core computes), a the c.g. acceleration of the
+steady manoeuvre and g gravity. Yaw (heading) is free and irrelevant; the tail rotor's side force
+is not modelled, so in straight flight the roll angle is whatever zeroes the rotor's side force.
+For an articulated rotor the two targets are nearly the same thing (the hub moment is the hinge
+offset times the centrifugal force times the disc tilt); with zero hinge offset only "flapping"
+is well posed.
+
+In *fixed-attitude* mode (``attitude=(pitch, roll)`` given) the unknowns are the three controls and
+the equations are: mean shaft thrust (hub force along the shaft, positive up) equal to ``thrust``
+(or, without it, to the shaft component of the force above), plus the two moment (or flapping)
+equations.
+
+Steady flight (all inputs in REP-103 frames)
+--------------------------------------------
+The aircraft flies along its heading (world x, ENU) at horizontal speed ``speed`` and vertical
+speed ``climb_rate``; attitude is pitch θ (nose up positive) and roll φ (right wing down positive),
+``R = Rz(0) Ry(−θ) Rx(φ)`` body (FLU) → world. Body rates are ``ω = Rᵀ (0, 0, turn_rate) +
+body_rates`` (turn_rate > 0 turns left, body_rates in FLU: a nose-up pull-up has body_rates[1] < 0),
+and the acceleration is that of motion steady in body axes, ``a = ω × v``, plus ``acceleration``
+(heading frame) if given: a level turn has its centripetal acceleration, a pull-up its normal load
+factor, a speed change its dV/dt (quasi-steady: the rotor is trimmed as if that acceleration
+lasted). `flight_state` returns exactly these
+quantities, so a generated odometry/IMU sequence is consistent with the trim (the demo uses it).
+
+Method
+------
+Every evaluation of the equations simulates the `Rotor` core at constant inputs to a periodic
+steady state (``settle_revs`` revolutions from the previous state, with the transient of the
+lightly damped lag and flap multiblade modes removed once, see `_remove_transient`), then averages
+the hub loads and the multiblade flap coordinates over ``average_revs`` revolutions, with the
+integration step the parameters give (``azimuth_step`` rounded so a revolution is a whole number of
+steps). The nonlinear equations are solved by Newton's method with a finite-difference Jacobian
+(one forward difference per unknown, all from the same starting state), updated by Broyden's rule
+between evaluations and recomputed when a step fails to reduce the residual; steps are limited to
+``max_step`` rad per unknown. Pass ``guess`` (a previous `TrimResult`) to start from a nearby
+trim: its state, controls and Jacobian are reused, which makes a sweep along a flight profile
+cheap.
+
+Convergence: ``|force error| ≤ force_tol · W`` and ``|moment| ≤ moment_tol · W R`` (or
+``|a1|, |b1| ≤ flapping_tol``). The result says whether it converged; it never raises for a
+non-converged trim (inspect ``converged`` and ``residual``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..frames import HubFrame
+from .dynamics import Motion
+from .rotor import Rotor, RotorInputs
+from .schema import validate
+from .blade import twist_at
+
+_DEBUG = bool(__import__("os").environ.get("ROTOR_DYNAMICS_TRIM_DEBUG"))
+KNOT = 0.514444      # m/s
+POUND = 4.4482216    # N (pound-force)
+
+
+@dataclass
+class FlightCondition:
+    """A requested steady flight (SI, REP-103). See the module docstring for the meaning."""
+
+    speed: float = 0.0               # m/s, horizontal airspeed along the heading
+    climb_rate: float = 0.0          # m/s, positive up
+    weight: float | None = None      # N, aircraft gross weight (blades included)
+    thrust: float | None = None      # N, shaft thrust for fixed-attitude trim (instead of weight)
+    turn_rate: float = 0.0           # rad/s, heading rate, positive to the left (ENU z up)
+    body_rates: Sequence[float] = (0.0, 0.0, 0.0)   # rad/s, extra body rates (FLU)
+    drag_area: float = 0.0           # m², fuselage equivalent flat-plate area f
+    attitude: tuple[float, float] | None = None    # (pitch, roll) rad: fixed-attitude mode
+    acceleration: Sequence[float] = (0.0, 0.0, 0.0)  # m/s², extra c.g. acceleration in the heading
+    #   frame (x along the heading, y left, z up), e.g. (dV/dt, 0, d(climb)/dt) in a speed change
+
+
+@dataclass
+class TrimResult:
+    """A trimmed (or best-effort) steady state. Angles in rad, forces N, moments N·m."""
+
+    collective: float
+    lateral_cyclic: float
+    longitudinal_cyclic: float
+    pitch: float
+    roll: float
+    converged: bool
+    residual: np.ndarray            # scaled equations at the solution
+    iterations: int
+    evaluations: int
+    state: np.ndarray               # rotor state at the end of the last averaging window
+    inputs: RotorInputs             # the constant core inputs of the solution
+    hub_force: np.ndarray           # mean, published hub frame (x fwd, y left, z up along the shaft)
+    hub_moment: np.ndarray          # mean, published hub frame, about the hub centre
+    body_force: np.ndarray          # mean hub force in the base frame (FLU)
+    thrust: float                   # mean hub thrust along the shaft (aerodynamic + blade inertia)
+    aero_thrust: float              # mean aerodynamic thrust along the shaft
+    thrust_coefficient: float       # aero_thrust / (ρ π R² (ΩR)²)
+    torque: float
+    power: float
+    coning: float                   # a0
+    a1: float                       # longitudinal flapping, positive disc tilted aft (rel. shaft)
+    b1: float                       # lateral flapping, positive disc tilted to ψ = 90° (rel. shaft)
+    mean_lag: float
+    inflow: np.ndarray              # mean (λ0, λs, λc)
+    advance_ratio: float
+    condition: FlightCondition
+    jacobian: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def controls(self) -> tuple[float, float, float]:
+        """(collective, lateral_cyclic, longitudinal_cyclic), as on the `controls` topic."""
+        return self.collective, self.lateral_cyclic, self.longitudinal_cyclic
+
+    @property
+    def flapback(self) -> float:
+        """a1 relative to the no-feathering plane (a1 + B1s): the classical flapback."""
+        return self.a1 + self.longitudinal_cyclic
+
+
+# -- steady flight kinematics ----------------------------------------------------------------
+def attitude_matrix(pitch: float, roll: float, yaw: float = 0.0) -> np.ndarray:
+    """Body (FLU) → world (ENU) for pitch nose-up, roll right-wing-down, yaw to the left."""
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    cy, sy = math.cos(-pitch), math.sin(-pitch)
+    cx, sx = math.cos(roll), math.sin(roll)
+    Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+    Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
+    return Rz @ Ry @ Rx
+
+
+def attitude_quaternion(pitch: float, roll: float, yaw: float = 0.0) -> np.ndarray:
+    """The quaternion (x, y, z, w) of `attitude_matrix` (as in nav_msgs/Odometry)."""
+    hz, hy, hx = 0.5 * yaw, -0.5 * pitch, 0.5 * roll
+    qz = np.array([0.0, 0.0, math.sin(hz), math.cos(hz)])
+    qy = np.array([0.0, math.sin(hy), 0.0, math.cos(hy)])
+    qx = np.array([math.sin(hx), 0.0, 0.0, math.cos(hx)])
+    return quat_multiply(quat_multiply(qz, qy), qx)
+
+
+def quat_multiply(a, b) -> np.ndarray:
+    """Hamilton product of quaternions stored (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz])
+
+
+@dataclass
+class FlightState:
+    """Body-frame (FLU) kinematics of a steady flight at a given attitude."""
+
+    rotation: np.ndarray          # body → world
+    velocity: np.ndarray          # v, body frame, m/s
+    angular_velocity: np.ndarray  # ω, body frame, rad/s
+    acceleration: np.ndarray      # a = ω × v, body frame, m/s²
+    specific_force: np.ndarray    # f = a − g, body frame (what a REP-145 IMU at the c.g. reads)
+
+
+def flight_state(fc: FlightCondition, pitch: float, roll: float, gravity: float = 9.80665) -> FlightState:
+    R = attitude_matrix(pitch, roll)
+    v_world = np.array([fc.speed, 0.0, fc.climb_rate])
+    v = R.T @ v_world
+    w = R.T @ np.array([0.0, 0.0, fc.turn_rate]) + np.asarray(fc.body_rates, float)
+    a = np.cross(w, v) + R.T @ np.asarray(fc.acceleration, float)
+    f = a - R.T @ np.array([0.0, 0.0, -gravity])
+    return FlightState(R, v, w, a, f)
+
+
+# -- the periodic steady state ---------------------------------------------------------------
+class _Model:
+    def __init__(self, params: Mapping[str, Any]) -> None:
+        self.p = validate(params)
+        self.rotor = Rotor(self.p)
+        self.frame = HubFrame(self.p["shaft_tilt_forward"], self.p["shaft_tilt_lateral"],
+                              self.p["rotation_direction"] == "cw")
+        self.rotor.hub_offset = self.frame.polar(self.p["hub_position"])
+        self.Omega = float(self.p["rotor_speed"])
+        if self.Omega <= 0.0:
+            raise ValueError("trim needs a positive rotor_speed")
+        self.steps_per_rev = max(8, int(math.ceil(2.0 * math.pi / self.p["azimuth_step"] - 1e-9)))
+        self.dt = 2.0 * math.pi / (self.Omega * self.steps_per_rev)
+        self.blade_mass = self.rotor.N * self.rotor.props.total_mass
+        self._fast = hasattr(self.rotor, "integrate") and hasattr(self.rotor, "input_vector")
+
+    def inputs(self, controls, fs: FlightState) -> RotorInputs:
+        F = self.frame
+        motion = Motion(velocity=F.polar(fs.velocity), acceleration=F.polar(fs.specific_force),
+                        omega=F.axial(fs.angular_velocity), omega_dot=np.zeros(3), gravity=np.zeros(3))
+        th0, a1s, b1s = controls
+        return RotorInputs(motion=motion, rotor_speed=self.Omega, rotor_accel=0.0, collective=float(th0),
+                           lateral_cyclic=F.lateral_cyclic(float(a1s)), longitudinal_cyclic=float(b1s),
+                           control_rates=np.zeros(3))
+
+    def advance(self, y: np.ndarray, u: RotorInputs, n: int) -> np.ndarray:
+        if n <= 0:
+            return y
+        if self._fast:
+            U = np.tile(self.rotor.input_vector(u), (2 * n + 1, 1))
+            return np.asarray(self.rotor.integrate(y, self.dt, n, U), float)
+        for _ in range(n):
+            y = self.rotor.step(y, 0.0, self.dt, lambda _t: u)
+        return y
+
+    def window(self, y: np.ndarray, u: RotorInputs, revs: int):
+        """Integrate `revs` revolutions sampling every step; returns (end state, samples)."""
+        n = self.steps_per_rev * revs
+        N = self.rotor.N
+        ys = np.empty((n, y.size))
+        F, M = np.zeros(3), np.zeros(3)
+        Fa = np.zeros(3)
+        thrust = torque = 0.0
+        for k in range(n):
+            y = self.advance(y, u, 1)
+            ys[k] = y
+            loads = self.rotor.hub_loads(y, u)
+            F += loads.force
+            M += loads.moment
+            Fa += loads.aero_force
+            thrust += loads.thrust
+            torque += loads.torque
+        beta, zeta = ys[:, :N], ys[:, N:2 * N]
+        psi_k = ys[:, 4 * N][:, None] + self.rotor.blade_offsets[None, :]
+        stats = dict(force=F / n, moment=M / n, aero_force=Fa / n, thrust=thrust / n, torque=torque / n,
+                     coning=float(beta.mean()),
+                     a1=float(-2.0 * (beta * np.cos(psi_k)).mean()),
+                     b1=float(-2.0 * (beta * np.sin(psi_k)).mean()),
+                     mean_lag=float(zeta.mean()), inflow=ys[:, 4 * N + 1:].mean(0), samples=ys)
+        return y, stats
+
+    def remove_transient(self, y: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        """Replace the collective and cyclic flap and lag coordinates by their window means.
+
+        The lag modes of an articulated rotor are lightly damped (a damping ratio of a few per
+        cent) and would take tens of revolutions to settle after a change of the controls. In the
+        fixed frame the periodic steady state of the collective and cyclic multiblade coordinates
+        is constant plus N/rev; their mean over a whole revolution is that constant, so the
+        transient is removed by setting the coordinates to their means and their fixed-frame rates
+        to zero. The differential (reactionless) coordinates are left alone.
+        """
+        N = self.rotor.N
+        y = y.copy()
+        psi_now = y[4 * N] + self.rotor.blade_offsets
+        psi_hist = samples[:, 4 * N][:, None] + self.rotor.blade_offsets[None, :]
+        Om = self.Omega
+        for off in (0, N):          # flap, lag
+            q_hist = samples[:, off:off + N]
+            basis_hist = [np.ones_like(psi_hist)]
+            basis_now = [np.ones(N)]
+            if N >= 3:
+                basis_hist += [np.cos(psi_hist), np.sin(psi_hist)]
+                basis_now += [np.cos(psi_now), np.sin(psi_now)]
+            q, qd = y[off:off + N], y[2 * N + off:2 * N + off + N]
+            new_q, new_qd = q.copy(), qd.copy()
+            gains = [1.0 / N] + [2.0 / N] * (len(basis_now) - 1)
+            # current coordinates and fixed-frame rates
+            c_now = [g * float(np.dot(q, b)) for g, b in zip(gains, basis_now)]
+            c_mean = [g * float(np.mean(np.sum(q_hist * b, axis=1))) for g, b in zip(gains, basis_hist)]
+            cd_now = [g * float(np.dot(qd, b)) for g, b in zip(gains, basis_now)]
+            for i, b in enumerate(basis_now):
+                new_q += (c_mean[i] - c_now[i]) * b
+            # rates: q̇_k = ċ0 + (ċc + Ω cs) cos ψ_k + (ċs − Ω cc) sin ψ_k; set ċ = 0 at the means
+            new_qd -= cd_now[0] * basis_now[0]
+            if N >= 3:
+                cc, cs = c_mean[1], c_mean[2]
+                new_qd += (Om * cs - cd_now[1]) * basis_now[1] + (-Om * cc - cd_now[2]) * basis_now[2]
+            y[off:off + N], y[2 * N + off:2 * N + off + N] = new_q, new_qd
+        return y
+
+
+def _required_force(model: _Model, fc: FlightCondition, fs: FlightState) -> np.ndarray:
+    g = model.p["gravity"]
+    mass = fc.weight / g
+    rest = mass - model.blade_mass
+    v = fs.velocity
+    drag = 0.5 * model.p["air_density"] * fc.drag_area * float(np.linalg.norm(v)) * v
+    return rest * fs.specific_force + drag
+
+
+# -- the solver ----------------------------------------------------------------------------
+def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str = "hub_moment",
+         guess: TrimResult | None = None, settle_revs: int = 3, average_revs: int = 1,
+         max_iterations: int = 15, force_tol: float = 2e-3, moment_tol: float = 1e-4,
+         flapping_tol: float = 2e-4, fd_step: float = 2e-3, max_step: float = 0.15) -> TrimResult:
+    """Trim the rotor for `condition`; see the module docstring for the equations and method."""
+    if target not in ("hub_moment", "flapping"):
+        raise ValueError("target must be 'hub_moment' or 'flapping'")
+    fc = condition
+    model = _Model(params)
+    p = model.p
+    g = p["gravity"]
+    fixed = fc.attitude is not None
+    if not fixed and fc.weight is None:
+        raise ValueError("free-attitude trim needs the aircraft weight")
+    if fixed and fc.weight is None and fc.thrust is None:
+        raise ValueError("fixed-attitude trim needs a thrust or a weight")
+    W = float(fc.weight if fc.weight is not None else fc.thrust)
+    R = model.rotor.R
+    shaft_axis_body = model.frame.T.T @ (model.frame.M @ np.array([0.0, 0.0, -1.0]))  # hub-body −z in FLU
+
+    def attitude_of(x):
+        return (x[3], x[4]) if not fixed else fc.attitude
+
+    def residual(x, y0):
+        pitch, roll = attitude_of(x)
+        fs = flight_state(fc, pitch, roll, g)
+        u = model.inputs(x[:3], fs)
+        y = model.advance(y0, u, model.steps_per_rev * max(settle_revs - 1, 0))
+        y, st = model.window(y, u, 1)
+        y = model.remove_transient(y, st["samples"])
+        y = model.advance(y, u, model.steps_per_rev)
+        y, st = model.window(y, u, average_revs)
+        F_body = model.frame.T.T @ (model.frame.M @ st["force"])
+        M_out = model.frame.moment_out(st["moment"])
+        if target == "hub_moment":
+            eq_m = M_out[:2] / (W * R)
+        else:
+            eq_m = np.array([st["a1"], st["b1"]])
+        if fixed:
+            T_req = fc.thrust if fc.thrust is not None else float(_required_force(model, fc, fs) @ shaft_axis_body)
+            r = np.concatenate([[(st["thrust"] - T_req) / W], eq_m])
+        else:
+            r = np.concatenate([(F_body - _required_force(model, fc, fs)) / W, eq_m])
+        return r, y, (st, fs, u, F_body, M_out)
+
+    def done(r):
+        tol_m = moment_tol if target == "hub_moment" else flapping_tol
+        nf = 1 if fixed else 3
+        return bool(np.all(np.abs(r[:nf]) <= force_tol) and np.all(np.abs(r[nf:]) <= tol_m))
+
+    # initial guess
+    n_x = 3 if fixed else 5
+    if guess is not None:
+        x = np.array([guess.collective, guess.lateral_cyclic, guess.longitudinal_cyclic, guess.pitch, guess.roll])
+        # move the previous solution by the change of the simple estimate between the two conditions
+        gfc = guess.condition
+        W_old = float(gfc.weight if gfc.weight is not None else (gfc.thrust or W))
+        x = (x + _initial_guess(model, fc, W) - _initial_guess(model, gfc, W_old))[:n_x]
+        y = guess.state.copy()
+        J = guess.jacobian.copy() if guess.jacobian is not None and guess.jacobian.shape == (n_x, n_x) else None
+        warm = 2
+    else:
+        x = _initial_guess(model, fc, W)[:n_x]
+        y = model.rotor.initial_state()
+        y[4 * model.rotor.N + 1] = max(math.sqrt(max(W, 0.0) / (2.0 * max(p["air_density"], 1e-9) * model.rotor.area))
+                                       / (model.Omega * R), 1e-3) if p["air_density"] > 0 else p["inflow_ratio"]
+        J = None
+        warm = 3
+    # bring the starting state near its periodic steady state
+    fs0 = flight_state(fc, *attitude_of(x), g)
+    u0 = model.inputs(x[:3], fs0)
+    y = model.advance(y, u0, model.steps_per_rev * warm)
+    y, st = model.window(y, u0, 1)
+    y = model.remove_transient(y, st["samples"])
+
+    evaluations = 0
+    r, y_end, info = residual(x, y)
+    evaluations += 1
+    iterations = 0
+    fresh_jacobian = False
+    if J is not None and np.max(np.abs(r)) > 20.0 * force_tol:
+        J = None   # far from the previous trim: its Jacobian is not worth Broyden's repairs
+    while not done(r) and iterations < max_iterations:
+        iterations += 1
+        if _DEBUG:
+            print(f"trim: it {iterations} x={np.round(np.degrees(x), 3)} |r|={np.max(np.abs(r)):.2e} r={np.round(r, 5)}")
+            if J is not None:
+                print(np.round(J, 3))
+        if J is None:
+            # a finite-difference Jacobian needs a settled base: simulate on until the residual
+            # no longer changes from one evaluation to the next
+            for _ in range(6):
+                r2, y2, info2 = residual(x, y_end)
+                evaluations += 1
+                moved = float(np.max(np.abs(r2 - r)))
+                y, y_end, r, info = y_end, y2, r2, info2
+                if moved <= 2.0 * force_tol:
+                    break
+            if done(r):
+                break
+            J = np.empty((n_x, n_x))
+            for i in range(n_x):
+                xp = x.copy()
+                xp[i] += fd_step
+                rp, _, _ = residual(xp, y)
+                evaluations += 1
+                J[:, i] = (rp - r) / fd_step
+            fresh_jacobian = True
+        try:
+            dx = -np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            dx = -np.linalg.lstsq(J, r, rcond=None)[0]
+        dx /= max(1.0, float(np.max(np.abs(dx))) / max_step)
+        accepted = False
+        for _ in range(4):          # backtracking: halve the step until the residual decreases
+            r_new, y_new, info_new = residual(x + dx, y_end)
+            evaluations += 1
+            if np.linalg.norm(r_new) < np.linalg.norm(r):
+                accepted = True
+                break
+            dx *= 0.5
+        if accepted:
+            # Broyden's ("good") rank-one update
+            J = J + np.outer((r_new - r) - J @ dx, dx) / float(dx @ dx)
+            x, r, y, y_end, info = x + dx, r_new, y_end, y_new, info_new
+            fresh_jacobian = False
+        elif fresh_jacobian:
+            break                   # no descent even along a fresh Newton direction: give up
+        else:
+            J = None                # Broyden's Jacobian misled us: a fresh one at (x, y)
+    st, fs, u, F_body, M_out = info
+    pitch, roll = attitude_of(x)
+    aero_out = model.frame.force_out(st["aero_force"])
+    OmR = model.Omega * R
+    rho = p["air_density"]
+    aero_T = float(aero_out[2])
+    return TrimResult(
+        collective=float(x[0]), lateral_cyclic=float(x[1]), longitudinal_cyclic=float(x[2]),
+        pitch=float(pitch), roll=float(roll), converged=done(r), residual=r, iterations=iterations,
+        evaluations=evaluations, state=y_end, inputs=u, hub_force=model.frame.force_out(st["force"]),
+        hub_moment=M_out, body_force=F_body, thrust=float(st["thrust"]), aero_thrust=aero_T,
+        thrust_coefficient=aero_T / (rho * model.rotor.area * OmR**2) if rho > 0 else 0.0,
+        torque=float(st["torque"]), power=float(st["torque"]) * model.Omega, coning=st["coning"],
+        a1=st["a1"], b1=st["b1"], mean_lag=st["mean_lag"], inflow=st["inflow"],
+        advance_ratio=float(np.hypot(*model.frame.polar(fs.velocity)[:2]) / OmR),
+        condition=fc, jacobian=J)
+
+
+def _initial_guess(model: _Model, fc: FlightCondition, W: float) -> np.ndarray:
+    """Blade-element-momentum collective, classical cyclic, attitude from the force balance."""
+    p = model.p
+    R, Om = model.rotor.R, model.Omega
+    rho = max(p["air_density"], 1e-9)
+    A = model.rotor.area
+    CT = W / (rho * A * (Om * R) ** 2)
+    sigma = model.rotor.N * p["chord"] / (math.pi * R)
+    a = max(p["lift_curve_slope"], 1e-3)
+    mu = fc.speed / (Om * R)
+    lam_i = CT / (2.0 * math.sqrt(mu**2 + CT / 2.0)) if CT > 0 else 0.0
+    lam = lam_i + fc.climb_rate / (Om * R)
+    th75 = 6.0 * CT / (sigma * a) * (1.0 + 1.5 * mu**2) ** -1 + 1.5 * lam
+    th0 = th75 - float(twist_at(p, np.array([0.75 * R]))[0])
+    b1s = 2.0 * mu * (4.0 / 3.0 * th75 - lam) / (1.0 + 1.5 * mu**2)
+    g = p["gravity"]
+    mass = W / g
+    drag = 0.5 * rho * fc.drag_area * (fc.speed**2 + fc.climb_rate**2)
+    ax, _, az = (float(a) for a in fc.acceleration)
+    pitch = p["shaft_tilt_forward"] - math.atan2(drag + mass * ax, W + mass * az)
+    roll = -math.atan2(fc.speed * fc.turn_rate, g + az)   # a left turn (turn_rate > 0) banks left
+    return np.array([th0, 0.0, b1s, pitch, roll])

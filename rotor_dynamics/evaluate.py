@@ -1,0 +1,540 @@
+"""rotor-dynamics-eval: run the rotor over recorded ROS 2 bags, offline, without ROS (DESIGN §6).
+
+    rotor-dynamics-eval INPUT_BAG [INPUT_BAG ...] -o OUTPUT_BAG [--params FILE ...]
+        [--set NAME=VALUE ...] [--odom-topic /odom] [--imu-topic /imu]
+        [--controls-topic /controls] [--accel-topic /accel] [--namespace NS]
+        [--storage sqlite3|mcap] [--csv FILE] [--plot FILE] [--quiet]
+
+Bags are read with rosbags' AnyReader (sqlite3 and mcap); nothing on this path imports rclpy.
+Every input message goes, in header-stamp order, into the same `Pipeline` the node uses; the
+outputs are computed on the node's absolute grid t_k = `grid_time(k, publish_rate)`, from the first
+grid instant at or after the first input stamp to the last one at or before the last input stamp,
+feeding every message stamped <= t_k before `advance(t_k)`. `/hub_wrench` and `/blade_states`
+(under `--namespace`) are written with bag time = header stamp = t_k. See docs/offline.md.
+
+Safety: existing outputs are never touched (refused before anything is read), everything is written
+under a temporary name in the output's directory and moved into place only when complete, and every
+foreseeable bad input ends with one line `rotor-dynamics-eval: error: ...` and exit status 1 (2 for
+bad command-line usage, 130 on Ctrl-C).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+PROG = "rotor-dynamics-eval"
+NS = 1_000_000_000
+
+INPUT_TYPES = {
+    "odom": "nav_msgs/msg/Odometry",
+    "imu": "sensor_msgs/msg/Imu",
+    "controls": "sensor_msgs/msg/JointState",
+    "accel": "geometry_msgs/msg/AccelStamped",
+}
+DEFAULT_TOPICS = {"odom": "/odom", "imu": "/imu", "controls": "/controls", "accel": "/accel"}
+KIND_ORDER = {"odom": 0, "imu": 1, "accel": 2, "controls": 3}
+WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
+STATES_TYPE = "sensor_msgs/msg/JointState"
+
+
+class EvalError(Exception):
+    """A bad input or output, reported as one line and a non-zero exit status."""
+
+
+@dataclass
+class Summary:
+    """What an evaluation read, skipped and wrote."""
+
+    outputs: int = 0
+    first_ns: int | None = None
+    last_ns: int | None = None
+    read: dict[str, int] = field(default_factory=lambda: {k: 0 for k in INPUT_TYPES})
+    skipped: dict[str, int] = field(default_factory=lambda: {k: 0 for k in INPUT_TYPES})
+    undecodable: int = 0
+    unstamped: dict[str, int] = field(default_factory=dict)
+    resets: int = 0
+    time_jumps: int = 0
+    unknown_joints: set[str] = field(default_factory=set)
+    wall_time: float = 0.0
+    topics: dict[str, str] = field(default_factory=dict)
+    columns: list[str] = field(default_factory=list)
+    table: np.ndarray | None = None       # one row per output, `columns` (stamp_ns as float: use `stamps`)
+    stamps: np.ndarray | None = None      # exact output stamps, int64 ns
+
+    @property
+    def skipped_total(self) -> int:
+        return sum(self.skipped.values()) + self.undecodable
+
+    def line(self, output: str) -> str:
+        span = 0.0 if self.first_ns is None else (self.last_ns - self.first_ns) / NS
+        parts = [f"{PROG}: wrote {self.outputs} outputs ({span:.3f} s) to {output}",
+                 "read " + ", ".join(f"{k} {v}" for k, v in self.read.items() if v or k in ("odom", "imu", "controls"))]
+        skipped = [f"{k} {v}" for k, v in self.skipped.items() if v]
+        if self.undecodable:
+            skipped.append(f"undecodable {self.undecodable}")
+        parts.append(f"skipped {self.skipped_total} non-finite/bad messages" + (f" ({', '.join(skipped)})" if skipped else ""))
+        if self.resets:
+            parts.append(f"{self.resets} integration resets")
+        if self.time_jumps:
+            parts.append(f"{self.time_jumps} time jumps")
+        return "; ".join(parts)
+
+
+# -- small helpers -------------------------------------------------------------------------
+def parse_set(items: Iterable[str]) -> dict[str, Any]:
+    """`NAME=VALUE` pairs, VALUE parsed as a YAML scalar or list (validated later by the schema)."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise EvalError(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            out[name] = yaml.safe_load(text) if text.strip() else ""
+        except yaml.YAMLError:
+            raise EvalError(f"--set {name}: cannot parse {text!r} as a YAML value") from None
+    return out
+
+
+def topic_name(namespace: str, name: str) -> str:
+    ns = namespace.strip().strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def check_namespace(namespace: str) -> None:
+    ns = namespace.strip().strip("/")
+    if not ns:
+        return
+    for part in ns.split("/"):
+        if not part or not (part[0].isalpha() or part[0] == "_") or not all(c.isalnum() or c == "_" for c in part):
+            raise EvalError(f"--namespace {namespace!r} is not a valid ROS namespace")
+
+
+def stamp_ns(stamp) -> int:
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+class Progress:
+    """A one-line progress bar on stderr, only when it is a terminal."""
+
+    def __init__(self, enabled: bool | None = None, stream=None) -> None:
+        self.stream = stream or sys.stderr
+        self.enabled = (self.stream.isatty() if enabled is None else enabled)
+        self._last = 0.0
+        self._shown = False
+
+    def update(self, label: str, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        now = time.monotonic()
+        if now - self._last < 0.1 and done < total:
+            return
+        self._last = now
+        frac = min(1.0, done / total)
+        width = 30
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        self.stream.write(f"\r{PROG}: {label:<10} [{bar}] {100 * frac:5.1f}%")
+        self.stream.flush()
+        self._shown = True
+
+    def close(self) -> None:
+        if self._shown:
+            self.stream.write("\r" + " " * 70 + "\r")
+            self.stream.flush()
+            self._shown = False
+
+
+# -- reading -----------------------------------------------------------------------------
+@dataclass
+class Inputs:
+    """Decoded input messages as plain numbers, sorted by header stamp."""
+
+    events: list[tuple]          # (stamp_ns, kind_rank, seq, kind, payload)
+    first_ns: int
+    last_ns: int
+
+
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _open_reader(paths: Sequence[Path], ts):
+    from rosbags.highlevel import AnyReader
+
+    reader = AnyReader(list(paths), default_typestore=ts)
+    reader.open()
+    return reader
+
+
+def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: set[str],
+                summary: Summary, progress: Progress) -> Inputs:
+    """Check and decode the input topics of all bags (see the module docstring for the rules)."""
+    ts = _typestore()
+    paths = [Path(p) for p in paths]
+    for p in paths:
+        if not p.exists():
+            raise EvalError(f"input bag {p} does not exist")
+        try:  # open each bag alone first, so the error names the bad one
+            _open_reader([p], ts).close()
+        except Exception as exc:  # noqa: BLE001 - any failure of a third-party reader is "unreadable"
+            raise EvalError(f"cannot read bag {p}: {_one_line(exc)}") from None
+    try:
+        reader = _open_reader(paths, ts)
+    except Exception as exc:  # noqa: BLE001
+        raise EvalError(f"cannot read bags {', '.join(map(str, paths))}: {_one_line(exc)}") from None
+    try:
+        by_topic: dict[str, list] = {}
+        for c in reader.connections:
+            by_topic.setdefault(c.topic, []).append(c)
+        wanted = {}
+        for kind, topic in topics.items():
+            conns = by_topic.get(topic, [])
+            if not conns:
+                if kind in explicit:
+                    raise EvalError(f"topic {topic} ({kind}) not found in {_names(paths)}")
+                continue
+            for c in conns:
+                if c.msgtype != INPUT_TYPES[kind]:
+                    raise EvalError(f"topic {topic} has type {c.msgtype}, expected {INPUT_TYPES[kind]}")
+            wanted[kind] = conns
+        if not wanted:
+            listed = ", ".join(topics[k] for k in ("odom", "imu", "controls", "accel"))
+            raise EvalError(f"none of the input topics ({listed}) is in {_names(paths)}")
+        summary.topics = {k: topics[k] for k in wanted}
+        kind_of = {c.id: k for k, cs in wanted.items() for c in cs}
+        conns = [c for cs in wanted.values() for c in cs]
+        total = sum(c.msgcount for c in conns)
+        events: list[tuple] = []
+        seq = 0
+        try:
+            for conn, bag_t, raw in reader.messages(connections=conns):
+                seq += 1
+                progress.update("reading", seq, total)
+                kind = kind_of[conn.id]
+                try:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    t, payload = _decode(kind, msg)
+                except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
+                    summary.undecodable += 1
+                    continue
+                if t == 0:   # unstamped: the receive (bag) time, as the node does
+                    t = int(bag_t)
+                    summary.unstamped[kind] = summary.unstamped.get(kind, 0) + 1
+                summary.read[kind] += 1
+                events.append((t, KIND_ORDER[kind], seq, kind, payload))
+        except EvalError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a truncated or corrupt storage file
+            raise EvalError(f"cannot read bag {_names(paths)}: {_one_line(exc)}") from None
+    finally:
+        reader.close()
+        progress.close()
+    if not events:
+        raise EvalError(f"no messages on the input topics ({', '.join(summary.topics.values())}) in {_names(paths)}")
+    events.sort(key=lambda e: (e[0], e[1], e[2]))
+    return Inputs(events, events[0][0], events[-1][0])
+
+
+def _decode(kind: str, msg) -> tuple[int, tuple]:
+    t = stamp_ns(msg.header.stamp)
+    if kind == "odom":
+        q, v, w = msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
+        return t, ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+    if kind == "imu":
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        return t, ((w.x, w.y, w.z), (a.x, a.y, a.z))
+    if kind == "accel":
+        a, w = msg.accel.linear, msg.accel.angular
+        return t, ((a.x, a.y, a.z), (w.x, w.y, w.z))
+    return t, (list(msg.name), [float(x) for x in msg.position], [float(x) for x in msg.velocity])
+
+
+def _feed(pipeline, kind: str, t: int, payload: tuple, summary: Summary) -> None:
+    if kind == "odom":
+        ok = pipeline.add_odometry(t, *payload)
+    elif kind == "imu":
+        ok = pipeline.add_imu(t, *payload)
+    elif kind == "accel":
+        ok = pipeline.add_accel(t, *payload)
+    else:
+        before = pipeline.health.dropped["controls"]
+        pipeline.add_controls(t, *payload)
+        ok = pipeline.health.dropped["controls"] == before
+    if not ok:
+        summary.skipped[kind] += 1
+
+
+# -- the table (CSV and plot) ---------------------------------------------------------------
+def table_columns(num_blades: int) -> list[str]:
+    cols = ["stamp_ns", "time", "fx", "fy", "fz", "mx", "my", "mz", "thrust", "torque", "power",
+            "lambda0", "lambda_s", "lambda_c", "coning", "rotor_azimuth", "rotor_speed"]
+    for k in range(1, num_blades + 1):
+        cols += [f"blade_{k}_flap", f"blade_{k}_lag", f"blade_{k}_pitch"]
+    return cols
+
+
+def _row(out, N: int) -> list[float]:
+    pos = out.positions
+    return ([float(out.stamp_ns), out.stamp_ns / NS, *map(float, out.force), *map(float, out.moment),
+             float(out.thrust), float(out.torque), float(out.power), *map(float, out.inflow), float(out.coning),
+             float(pos[3 * N]), float(out.velocities[3 * N])] + [float(x) for x in pos[:3 * N]])
+
+
+def write_csv(path: Path, columns: list[str], table: np.ndarray, stamps: np.ndarray) -> None:
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(columns) + "\n")
+        for t, row in zip(stamps, table):
+            fh.write(f"{int(t)},{int(t) // NS}.{int(t) % NS:09d}," + ",".join(repr(float(x)) for x in row[2:]) + "\n")
+
+
+# -- outputs -----------------------------------------------------------------------------
+class _Staging:
+    """Temporary siblings of the outputs, moved into place together at the end."""
+
+    def __init__(self, finals: Sequence[Path]) -> None:
+        self.dirs: list[Path] = []
+        self.pairs: list[tuple[Path, Path]] = []
+        for final in finals:
+            tmpdir = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+            self.dirs.append(tmpdir)
+            self.pairs.append((tmpdir / final.name, final))
+
+    def temp(self, i: int) -> Path:
+        return self.pairs[i][0]
+
+    def commit(self) -> None:
+        for tmp, final in self.pairs:
+            if os.path.lexists(final):
+                raise EvalError(f"{final} appeared while evaluating; refusing to overwrite it (result left in {tmp})")
+            if tmp.is_dir():
+                os.rename(tmp, final)
+            else:
+                os.link(tmp, final)      # fails instead of replacing a file that appeared meanwhile
+                os.unlink(tmp)
+        self.cleanup()
+
+    def cleanup(self) -> None:
+        for d in self.dirs:
+            shutil.rmtree(d, ignore_errors=True)
+        self.dirs = []
+
+
+def check_outputs(output: Path, extra: Sequence[Path | None], inputs: Sequence[Path]) -> list[Path]:
+    finals = [output] + [p for p in extra if p is not None]
+    resolved = [p.resolve() for p in finals]
+    if len(set(resolved)) != len(resolved):
+        raise EvalError("the output bag, --csv and --plot must be different paths")
+    ins = {Path(p).resolve() for p in inputs}
+    for p, r in zip(finals, resolved):
+        if os.path.lexists(p):
+            raise EvalError(f"output {p} already exists; refusing to overwrite it")
+        if r in ins:
+            raise EvalError(f"output {p} is an input bag")
+        if not p.parent.is_dir():
+            raise EvalError(f"output directory {p.parent} does not exist")
+        if not os.access(p.parent, os.W_OK):
+            raise EvalError(f"output directory {p.parent} is not writable")
+    return finals
+
+
+def _write_bag(path: Path, storage: str, namespace: str, frame_id: str, outputs: list, ts) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    T = ts.types
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    Vector3, Wrench = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Wrench"]
+    WrenchStamped, JointState = T[WRENCH_TYPE], T[STATES_TYPE]
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    writer = Writer(path, version=9, storage_plugin=plugin)
+    with writer:
+        cw = writer.add_connection(topic_name(namespace, "hub_wrench"), WRENCH_TYPE, typestore=ts)
+        cs = writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE, typestore=ts)
+        empty = np.zeros(0, dtype=np.float64)
+        for out in outputs:
+            sec, nsec = divmod(int(out.stamp_ns), NS)
+            f, m = out.force, out.moment
+            w = WrenchStamped(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id),
+                              wrench=Wrench(force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])),
+                                            torque=Vector3(x=float(m[0]), y=float(m[1]), z=float(m[2]))))
+            js = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
+                            name=list(out.names), position=np.asarray(out.positions, dtype=np.float64),
+                            velocity=np.asarray(out.velocities, dtype=np.float64), effort=empty)
+            writer.write(cw, int(out.stamp_ns), ts.serialize_cdr(w, WRENCH_TYPE))
+            writer.write(cs, int(out.stamp_ns), ts.serialize_cdr(js, STATES_TYPE))
+
+
+def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict[str, Any], *,
+                  topics: dict[str, str] | None = None, explicit_topics: Iterable[str] = (),
+                  namespace: str = "", storage: str = "mcap", csv: str | Path | None = None,
+                  plot: str | Path | None = None, progress: Progress | None = None,
+                  plot_title: str | None = None, plot_phases: Sequence[tuple[float, float, str]] = ()) -> Summary:
+    """The evaluator as a function (the demo and the tests use it; `main` is a thin wrapper).
+
+    `params` is a validated parameter dict (`config.load_parameters`). Raises `EvalError`.
+    """
+    from .pipeline import Pipeline, grid_index, grid_time
+
+    start = time.monotonic()
+    progress = progress or Progress(enabled=False)
+    if storage not in ("mcap", "sqlite3"):
+        raise EvalError(f"--storage must be mcap or sqlite3, got {storage!r}")
+    check_namespace(namespace)
+    output = Path(output)
+    csv_p = Path(csv) if csv is not None else None
+    plot_p = Path(plot) if plot is not None else None
+    finals = check_outputs(output, [csv_p, plot_p], [Path(p) for p in inputs])
+    tops = dict(DEFAULT_TOPICS)
+    tops.update(topics or {})
+    summary = Summary()
+    data = read_inputs(inputs, tops, set(explicit_topics), summary, progress)
+
+    pipeline = Pipeline(params)
+    rate = pipeline.params["publish_rate"]
+    k0 = grid_index(data.first_ns - 1, rate) + 1
+    k1 = grid_index(data.last_ns, rate)
+    N = pipeline.rotor.N
+    outputs = []
+    rows = []
+    events, i, n_ev = data.events, 0, len(data.events)
+    n_out = max(0, k1 - k0 + 1)
+    for j, k in enumerate(range(k0, k1 + 1)):
+        t_k = grid_time(k, rate)
+        while i < n_ev and events[i][0] <= t_k:
+            t, _, _, kind, payload = events[i]
+            _feed(pipeline, kind, t, payload, summary)
+            i += 1
+        out = pipeline.advance(t_k)
+        if not (np.all(np.isfinite(out.force)) and np.all(np.isfinite(out.moment))
+                and np.all(np.isfinite(out.positions)) and np.all(np.isfinite(out.velocities))):
+            continue   # as the node: a non-finite output is not published
+        outputs.append(out)
+        rows.append(_row(out, N))
+        progress.update("evaluating", j + 1, n_out)
+    progress.close()
+    summary.outputs = len(outputs)
+    if not outputs:
+        raise EvalError(f"the inputs span {(data.last_ns - data.first_ns) / NS:.3f} s and contain no output "
+                        f"instant of the {rate:g} Hz grid")
+    summary.first_ns, summary.last_ns = outputs[0].stamp_ns, outputs[-1].stamp_ns
+    h = pipeline.health
+    summary.resets, summary.time_jumps = h.resets, h.time_jumps
+    summary.unknown_joints = set(h.unknown_joints)
+    summary.columns = table_columns(N)
+    summary.table = np.array(rows, dtype=float)
+    summary.stamps = np.array([o.stamp_ns for o in outputs], dtype=np.int64)
+
+    staging = _Staging(finals)
+    try:
+        _write_bag(staging.temp(0), storage, namespace, pipeline.params["hub_frame_id"], outputs, _typestore())
+        idx = 1
+        if csv_p is not None:
+            write_csv(staging.temp(idx), summary.columns, summary.table, summary.stamps)
+            idx += 1
+        if plot_p is not None:
+            from .plotting import plot_table
+
+            plot_table(staging.temp(idx), summary.columns, summary.table, N, title=plot_title, phases=plot_phases)
+        staging.commit()
+    except EvalError:
+        staging.cleanup()
+        raise
+    except OSError as exc:
+        staging.cleanup()
+        raise EvalError(f"cannot write the outputs: {_one_line(exc)}") from None
+    except BaseException:
+        staging.cleanup()
+        raise
+    summary.wall_time = time.monotonic() - start
+    return summary
+
+
+def _names(paths: Sequence[Path]) -> str:
+    return ", ".join(str(p) for p in paths)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]
+
+
+# -- command line ---------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit status 2 (as argparse)
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog=PROG, description="Run the rotor_dynamics core over recorded ROS 2 bags (no ROS needed) "
+                 "and write /hub_wrench and /blade_states to a new bag.")
+    ap.add_argument("inputs", nargs="+", metavar="INPUT_BAG", help="input bag directories or files (sqlite3 or mcap)")
+    ap.add_argument("-o", "--output", required=True, metavar="OUTPUT_BAG", help="output bag (must not exist)")
+    ap.add_argument("--params", action="append", default=[], metavar="FILE",
+                    help="ROS 2 parameter file (repeatable, later wins); a shipped name such as uh60 also works")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                    help="override one parameter (YAML value, e.g. --set azimuth_step=0.1 --set hub_position=[0,0,1.7])")
+    for kind, topic in DEFAULT_TOPICS.items():
+        ap.add_argument(f"--{kind}-topic", default=None, metavar="TOPIC", help=f"{INPUT_TYPES[kind]} input (default {topic})")
+    ap.add_argument("--namespace", default="", metavar="NS", help="write /NS/hub_wrench and /NS/blade_states")
+    ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="output storage (default mcap)")
+    ap.add_argument("--csv", default=None, metavar="FILE", help="also write a table, one row per output")
+    ap.add_argument("--plot", default=None, metavar="FILE", help="also write a PNG overview (needs matplotlib)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        from .config import load_parameters
+        from .core.schema import ParameterError
+
+        overrides = parse_set(args.overrides)
+        # outputs first: an existing output is refused before anything else is looked at
+        check_outputs(Path(args.output), [Path(args.csv) if args.csv else None, Path(args.plot) if args.plot else None],
+                      [Path(p) for p in args.inputs])
+        if args.plot:
+            if importlib.util.find_spec("matplotlib") is None:
+                raise EvalError("--plot needs matplotlib (pip install matplotlib)")
+        try:
+            params = load_parameters(args.params, overrides)
+        except ParameterError as exc:
+            raise EvalError(f"invalid parameter: {exc}") from None
+        topics = {k: getattr(args, f"{k}_topic") or DEFAULT_TOPICS[k] for k in DEFAULT_TOPICS}
+        explicit = {k for k in DEFAULT_TOPICS if getattr(args, f"{k}_topic")}
+        summary = evaluate_bags(args.inputs, args.output, params, topics=topics, explicit_topics=explicit,
+                                namespace=args.namespace, storage=args.storage, csv=args.csv, plot=args.plot,
+                                progress=Progress(enabled=False if args.quiet else None))
+    except EvalError as exc:
+        sys.stderr.write(f"{PROG}: error: {exc}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted; no output written\n")
+        return 130
+    except Exception as exc:  # noqa: BLE001 - never a traceback for a user (ROTOR_DYNAMICS_DEBUG=1 shows it)
+        if os.environ.get("ROTOR_DYNAMICS_DEBUG"):
+            raise
+        sys.stderr.write(f"{PROG}: error: unexpected {type(exc).__name__}: {_one_line(exc)}\n")
+        return 1
+    if not args.quiet or summary.skipped_total or summary.resets:
+        sys.stderr.write(summary.line(args.output) + "\n")
+    if summary.unknown_joints and not args.quiet:
+        sys.stderr.write(f"{PROG}: warning: ignored unknown control joints: {', '.join(sorted(summary.unknown_joints))}\n")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,521 @@
+"""The rclpy node: odometry, IMU and controls in; hub wrench and blade states out (DESIGN §4).
+
+A thin adapter around `rotor_dynamics.pipeline.Pipeline`, the input-to-step pipeline shared with
+the offline evaluator:
+
+- Subscription callbacks only convert a message to plain numbers (header stamp in integer ns)
+  and queue it; they never touch the physics and never raise.
+- A timer at `publish_rate`, in ROS time (so `use_sim_time` with `/clock` works), drains the
+  queue into the pipeline and then processes every output instant of the absolute grid
+  t_k = k / publish_rate (integer ns, `pipeline.grid_time`) that is <= now and after the last
+  processed one: `pipeline.advance(t_k)`, then `hub_wrench` and `blade_states` stamped t_k. A
+  backlog of more than `MAX_PENDING` instants (a clock jump, or a machine too slow for real time)
+  is skipped to the latest instant and counted. The offline evaluator uses the same grid, so a
+  bag replayed with `/clock` gives the same numbers live and offline.
+- Parameters are declared from the one schema (`rotor_dynamics.core.schema.SCHEMA`); a change set
+  is validated as a whole by the schema and refused with the schema's reason, and applied at the
+  next step.
+- `/diagnostics` at about 1 Hz (wall clock, so it keeps reporting when `/clock` stops): input
+  freshness, integration health, real-time factor.
+"""
+from __future__ import annotations
+
+import array
+import collections
+import math
+import threading
+import time
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+
+from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
+from .pipeline import NS, Pipeline, grid_index, grid_time
+
+MAX_PENDING = 5            # more output instants than this pending at a tick: skip to the latest
+DIAGNOSTICS_PERIOD = 1.0   # s, wall clock
+ERROR_HOLD = 5.0           # s, an integration error stays ERROR on /diagnostics this long
+WARN_THROTTLE = 5.0        # s, throttle for repeated input warnings
+INBOX_MAX = 10000          # queued input messages (a stalled timer must not grow memory forever)
+# Inputs without which the rotor runs on defaults (WARN when missing); the others are optional.
+REQUIRED_INPUTS = ("odom", "controls")
+FLOAT_MAX = 1.7976931348623157e308
+
+_PARAM_TYPES = {
+    "double": Parameter.Type.DOUBLE,
+    "integer": Parameter.Type.INTEGER,
+    "string": Parameter.Type.STRING,
+    "bool": Parameter.Type.BOOL,
+    "double_array": Parameter.Type.DOUBLE_ARRAY,
+}
+
+
+def stamp_to_ns(stamp) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def ns_to_stamp(t_ns: int, stamp) -> Any:
+    """Fill a builtin_interfaces/Time from integer nanoseconds (t_ns >= 0)."""
+    stamp.sec, stamp.nanosec = divmod(int(t_ns), NS)
+    return stamp
+
+
+def descriptor_for(p) -> ParameterDescriptor:
+    """ParameterDescriptor of one schema entry: description with unit, range, constraints text.
+
+    Doubles and double arrays use dynamic typing so that integers (`radius: 8` in YAML, or
+    `ros2 param set ... radius 8`) are accepted; the on-set callback coerces and checks them
+    through the schema, which also refuses any non-numeric type.
+    """
+    unit = f" [{p.unit}]" if p.unit else ""
+    d = ParameterDescriptor(name=p.name, description=p.description + unit)
+    constraints = f"allowed: {p.range_text()}"
+    if p.unit and not p.choices:
+        constraints += f" {p.unit}"
+    if p.length is not None and p.min is None and p.max is None:
+        constraints = f"exactly {p.length} values"
+    if p.restart:
+        constraints += "; changing it restarts the blade states"
+    d.additional_constraints = constraints
+    if p.type in ("double", "double_array"):
+        d.dynamic_typing = True
+    else:
+        d.type = _PARAM_TYPES[p.type].value
+    if p.type == "double" and (p.min is not None or p.max is not None):
+        lo = p.min if p.min is not None else -FLOAT_MAX
+        hi = p.max if p.max is not None else FLOAT_MAX
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    elif p.type == "integer" and (p.min is not None or p.max is not None):
+        lo = int(p.min) if p.min is not None else -(2 ** 63)
+        hi = int(p.max) if p.max is not None else 2 ** 63 - 1
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    return d
+
+
+def plain_value(value: Any) -> Any:
+    """An rclpy parameter value as plain Python (arrays -> list) for the schema."""
+    if isinstance(value, (array.array, tuple)):
+        return list(value)
+    if isinstance(value, list) and value and isinstance(value[0], bytes):  # [] declared as bytes
+        return []
+    return value
+
+
+class RotorDynamicsNode(Node):
+    """Articulated-rotor flap/lag node (see the module docstring and docs/node.md)."""
+
+    def __init__(self, node_name: str = "rotor_dynamics", **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._lock = threading.Lock()          # pending parameter changes, shared counters
+        self._inbox: collections.deque = collections.deque(maxlen=INBOX_MAX)
+        self._received = collections.Counter()
+        self._inbox_overflow = 0
+        self._callback_errors = 0
+        self._warned_joints: set[str] = set()
+        self._warned_unstamped: set[str] = set()
+
+        for p in SCHEMA:
+            default = list(p.default) if isinstance(p.default, list) else p.default
+            self.declare_parameter(p.name, default, descriptor_for(p))
+        values = {p.name: plain_value(self.get_parameter(p.name).value) for p in SCHEMA}
+        self.pipeline = Pipeline(values)        # raises ParameterError for a bad parameter file
+        self._warm_up(values)
+        self._pending: dict[str, Any] = {}
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._queue_parameters)
+
+        # state of the output grid and statistics
+        self._t_last: int | None = None         # last processed output instant (ns)
+        self.skipped_instants = 0
+        self.clock_jumps = 0
+        self.published = 0
+        self._sim_advanced = 0.0                # s, since the last diagnostics message
+        self._compute = 0.0                     # s of wall time spent in advance()
+        self._rtf: float | None = None
+        self._last_resets = 0
+        self._error_until = 0.0
+        self._error_shown = True
+        self._last_error = ""
+        self._last_output = None
+
+        sensors = MutuallyExclusiveCallbackGroup()   # inputs may run while the timer computes
+        # (with a multi-threaded executor; callbacks only queue, the timer drains the queue)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=sensors)
+        self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data, callback_group=sensors)
+        self.create_subscription(JointState, "controls", self._on_controls, reliable, callback_group=sensors)
+        self.create_subscription(AccelStamped, "accel", self._on_accel, qos_profile_sensor_data, callback_group=sensors)
+        self.wrench_pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
+        self.states_pub = self.create_publisher(JointState, "blade_states", 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+        self._rate = self.pipeline.params["publish_rate"]
+        self.timer = self.create_timer(1.0 / self._rate, self._on_timer)
+        self.diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._diag_wall = time.monotonic()
+        p = self.pipeline.params
+        self.get_logger().info(
+            f"{p['hinge_sequence']} rotor, {p['num_blades']} blades, R = {p['radius']:g} m, "
+            f"{p['rotation_direction']}, inflow {p['inflow_model']}, publishing at {self._rate:g} Hz")
+
+    @staticmethod
+    def _warm_up(values: dict) -> None:
+        """Run two steps on a scratch pipeline, so that compiling the kernel (seconds on a fresh
+        install, then cached) happens before the timer starts rather than at the first output."""
+        scratch = Pipeline(values)
+        scratch.advance(0)
+        scratch.advance(NS // 100)
+
+    # -- parameters ------------------------------------------------------------------------
+    def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Check the whole change set against the schema; refuse it with the schema's reason."""
+        try:
+            changes = {q.name: plain_value(q.value) for q in parameters if q.name in BY_NAME}
+            if not changes:
+                return SetParametersResult(successful=True)
+            with self._lock:
+                current = dict(self.pipeline.params)
+                current.update(self._pending)
+            validate(changes, current)
+            return SetParametersResult(successful=True)
+        except ParameterError as exc:
+            self._restore_descriptor_types(parameters)
+            return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:  # noqa: BLE001 - a refusal, never a crash of the service
+            self._restore_descriptor_types(parameters)
+            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
+
+    def _restore_descriptor_types(self, parameters: list[Parameter]) -> None:
+        """rclpy writes the type of a refused value into a dynamically typed descriptor; put the
+        type of the value actually kept back, so `ros2 param describe` tells the truth."""
+        for q in parameters:
+            if q.name in BY_NAME and self.has_parameter(q.name):
+                d = self.describe_parameter(q.name)
+                if d.dynamic_typing:
+                    d.type = self.get_parameter(q.name).type_.value
+
+    def _queue_parameters(self, parameters: list[Parameter]) -> None:
+        """Accepted changes take effect at the next step (see `_apply_pending`)."""
+        with self._lock:
+            for q in parameters:
+                if q.name in BY_NAME:
+                    self._pending[q.name] = plain_value(q.value)
+
+    def _apply_pending(self) -> None:
+        with self._lock:
+            changes, self._pending = self._pending, {}
+        if not changes:
+            return
+        try:
+            self.pipeline.set_parameters(changes)
+        except ParameterError as exc:   # validated already; only a race could get here
+            self.get_logger().error(f"parameter change not applied: {exc}")
+            return
+        self.get_logger().info("parameters applied: " + ", ".join(f"{k}={v!r}" for k, v in changes.items()))
+        rate = self.pipeline.params["publish_rate"]
+        if rate != self._rate:
+            self._rate = rate
+            self.timer.timer_period_ns = int(round(NS / rate))
+
+    # -- inputs: convert and queue, never raise ---------------------------------------------
+    def _stamp(self, kind: str, header) -> int:
+        t = stamp_to_ns(header.stamp)
+        if t == 0:   # an unstamped message: use the receive time rather than the epoch
+            if kind not in self._warned_unstamped:
+                self._warned_unstamped.add(kind)
+                self.get_logger().warning(f"{kind}: header.stamp is zero; using the receive time instead")
+            t = self.get_clock().now().nanoseconds
+        return t
+
+    def _queue(self, kind: str, t_ns: int, *payload) -> None:
+        if len(self._inbox) == self._inbox.maxlen:
+            self._inbox_overflow += 1
+        self._inbox.append((kind, t_ns, payload))
+        self._received[kind] += 1
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            q = msg.pose.pose.orientation
+            v = msg.twist.twist.linear
+            w = msg.twist.twist.angular
+            self._queue("odom", self._stamp("odom", msg.header),
+                        (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("odom", exc)
+
+    def _on_imu(self, msg: Imu) -> None:
+        try:
+            w = msg.angular_velocity
+            a = msg.linear_acceleration
+            self._queue("imu", self._stamp("imu", msg.header), (w.x, w.y, w.z), (a.x, a.y, a.z))
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("imu", exc)
+
+    def _on_controls(self, msg: JointState) -> None:
+        try:
+            self._queue("controls", self._stamp("controls", msg.header),
+                        list(msg.name), list(msg.position), list(msg.velocity))
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("controls", exc)
+
+    def _on_accel(self, msg: AccelStamped) -> None:
+        try:
+            a = msg.accel.linear
+            w = msg.accel.angular
+            self._queue("accel", self._stamp("accel", msg.header), (a.x, a.y, a.z), (w.x, w.y, w.z))
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("accel", exc)
+
+    def _callback_failed(self, kind: str, exc: Exception) -> None:
+        self._callback_errors += 1
+        self.get_logger().error(f"{kind}: message ignored ({type(exc).__name__}: {exc})",
+                                throttle_duration_sec=WARN_THROTTLE)
+
+    def _drain_inbox(self) -> None:
+        pl = self.pipeline
+        while self._inbox:
+            kind, t_ns, payload = self._inbox.popleft()
+            try:
+                if kind == "odom":
+                    ok = pl.add_odometry(t_ns, *payload)
+                elif kind == "imu":
+                    ok = pl.add_imu(t_ns, *payload)
+                elif kind == "accel":
+                    ok = pl.add_accel(t_ns, *payload)
+                else:
+                    before = pl.health.dropped["controls"]
+                    unknown = pl.add_controls(t_ns, *payload)
+                    ok = pl.health.dropped["controls"] == before
+                    for name in unknown:
+                        if name not in self._warned_joints:
+                            self._warned_joints.add(name)
+                            self.get_logger().warning(f"controls: unknown joint '{name}' ignored "
+                                                      "(known: collective, lateral_cyclic, "
+                                                      "longitudinal_cyclic, rotor)")
+                if not ok:
+                    self.get_logger().warning(
+                        f"{kind}: message dropped (NaN/Inf or inconsistent fields); "
+                        f"{pl.health.dropped[kind]} dropped so far", throttle_duration_sec=WARN_THROTTLE)
+            except Exception as exc:  # noqa: BLE001
+                self._callback_failed(kind, exc)
+
+    # -- output grid -----------------------------------------------------------------------
+    def _on_timer(self) -> None:
+        try:
+            self.step_to(self.get_clock().now().nanoseconds)
+        except Exception as exc:  # noqa: BLE001 - report, keep the node alive
+            self._callback_failed("timer", exc)
+
+    def step_to(self, now_ns: int) -> list:
+        """Process the output instants up to now_ns (see the module docstring); returns them."""
+        self._apply_pending()
+        self._drain_inbox()
+        rate = self._rate
+        k_now = grid_index(now_ns, rate)
+        if k_now < 0:
+            return []
+        if self._t_last is None or now_ns < self._t_last:
+            if self._t_last is not None:
+                self.clock_jumps += 1
+                self.get_logger().warning(f"time jumped backwards by {(self._t_last - now_ns) / NS:.3f} s; "
+                                          "restarting the time base")
+            ks = [k_now]
+        else:
+            k_first = grid_index(self._t_last, rate) + 1
+            if k_first > k_now:
+                return []
+            if k_now - k_first + 1 > MAX_PENDING:
+                self.skipped_instants += k_now - k_first
+                self.clock_jumps += 1
+                self.get_logger().warning(
+                    f"{k_now - k_first + 1} output instants pending (clock jump or computation slower "
+                    "than real time); skipping to the latest", throttle_duration_sec=WARN_THROTTLE)
+                ks = [k_now]
+            else:
+                ks = list(range(k_first, k_now + 1))
+        outputs = []
+        for k in ks:
+            t_k = grid_time(k, rate)
+            t_prev = self.pipeline.t_ns
+            t0 = time.perf_counter()
+            out = self.pipeline.advance(t_k)
+            self._compute += time.perf_counter() - t0
+            if t_prev is not None and t_k > t_prev:
+                self._sim_advanced += (t_k - t_prev) / NS
+            self._t_last = t_k
+            self._publish(out)
+            outputs.append(out)
+        return outputs
+
+    def _publish(self, out) -> None:
+        resets = self.pipeline.health.resets
+        if resets != self._last_resets:
+            self._last_resets = resets
+            self._last_error = self.pipeline.health.last_error
+            self._error_until = time.monotonic() + ERROR_HOLD
+            self._error_shown = False
+            self.get_logger().error(f"integration: {self._last_error}")
+        if not (all(math.isfinite(x) for x in out.force) and all(math.isfinite(x) for x in out.moment)
+                and all(math.isfinite(x) for x in out.positions) and all(math.isfinite(x) for x in out.velocities)):
+            self._last_error = "non-finite output not published"
+            self._error_until = time.monotonic() + ERROR_HOLD
+            self._error_shown = False
+            self.get_logger().error("integration: non-finite output not published",
+                                    throttle_duration_sec=WARN_THROTTLE)
+            return
+        w = WrenchStamped()
+        ns_to_stamp(out.stamp_ns, w.header.stamp)
+        w.header.frame_id = self.pipeline.params["hub_frame_id"]
+        f, m = out.force, out.moment
+        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = float(f[0]), float(f[1]), float(f[2])
+        w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = float(m[0]), float(m[1]), float(m[2])
+        js = JointState()
+        js.header.stamp = w.header.stamp
+        js.name = list(out.names)
+        js.position = [float(x) for x in out.positions]
+        js.velocity = [float(x) for x in out.velocities]
+        self.wrench_pub.publish(w)
+        self.states_pub.publish(js)
+        self.published += 1
+        self._last_output = out
+
+    # -- diagnostics -----------------------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        try:
+            self.diag_pub.publish(self.diagnostics())
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed("diagnostics", exc)
+
+    def diagnostics(self) -> DiagnosticArray:
+        now = self.get_clock().now()
+        now_ns = now.nanoseconds
+        wall = time.monotonic()
+        p = self.pipeline.params
+        h = self.pipeline.health
+        prefix = self.get_fully_qualified_name().lstrip("/") + ": "
+        arr = DiagnosticArray()
+        arr.header.stamp = now.to_msg()
+        timeout = p["input_timeout"]
+        ref = max(now_ns, self._t_last or 0)
+        ages = self.pipeline.input_ages(ref)
+        for name in ("odom", "imu", "controls", "accel"):
+            age = ages[name]
+            st = DiagnosticStatus(name=prefix + "input " + name, hardware_id=self.get_name())
+            if age is None:
+                if self._received[name] and h.dropped[name] == self._received[name]:
+                    st.level, st.message = DiagnosticStatus.WARN, "every message dropped (NaN/Inf)"
+                elif name in REQUIRED_INPUTS:
+                    st.level, st.message = DiagnosticStatus.WARN, "no message received; running on defaults"
+                else:
+                    st.level, st.message = DiagnosticStatus.OK, "not published (optional)"
+            elif age > timeout:
+                st.level, st.message = DiagnosticStatus.WARN, f"stale: {age:.3f} s old > input_timeout {timeout:g} s; holding the last value"
+            else:
+                st.level, st.message = DiagnosticStatus.OK, "fresh"
+            st.values = [KeyValue(key="age", value="none" if age is None else f"{age:.6f}"),
+                         KeyValue(key="input_timeout", value=f"{timeout:g}"),
+                         KeyValue(key="received", value=str(self._received[name])),
+                         KeyValue(key="dropped_nonfinite", value=str(h.dropped[name]))]
+            arr.status.append(st)
+
+        st = DiagnosticStatus(name=prefix + "integration", hardware_id=self.get_name())
+        if wall < self._error_until or not self._error_shown:   # at least once, then for ERROR_HOLD
+            st.level, st.message = DiagnosticStatus.ERROR, self._last_error or "state reset"
+            self._error_shown = True
+        else:
+            st.level, st.message = DiagnosticStatus.OK, "ok"
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            ("hinge_sequence", p["hinge_sequence"]),
+            ("num_blades", p["num_blades"]),
+            ("resets", h.resets),
+            ("last_error", h.last_error),
+            ("dropped_odom", h.dropped["odom"]),
+            ("dropped_imu", h.dropped["imu"]),
+            ("dropped_controls", h.dropped["controls"]),
+            ("dropped_accel", h.dropped["accel"]),
+            ("unknown_joints", ",".join(sorted(h.unknown_joints))),
+            ("time_jumps", h.time_jumps + self.clock_jumps),
+            ("skipped_instants", self.skipped_instants),
+            ("steps", h.steps),
+            ("published", self.published),
+            ("callback_errors", self._callback_errors),
+            ("inbox_overflow", self._inbox_overflow),
+        )]
+        if self._last_output is not None:
+            o = self._last_output
+            st.values += [KeyValue(key="thrust", value=f"{o.thrust:.6g}"),
+                          KeyValue(key="torque", value=f"{o.torque:.6g}"),
+                          KeyValue(key="power", value=f"{o.power:.6g}"),
+                          KeyValue(key="coning", value=f"{o.coning:.6g}")]
+        arr.status.append(st)
+
+        st = DiagnosticStatus(name=prefix + "real-time factor", hardware_id=self.get_name())
+        if self._compute > 0.0:
+            self._rtf = self._sim_advanced / self._compute
+        window = wall - self._diag_wall
+        self._diag_wall, self._sim_advanced, self._compute = wall, 0.0, 0.0
+        if self._rtf is None:
+            st.level, st.message = DiagnosticStatus.OK, "no step yet"
+        elif self._rtf < 1.0:
+            st.level, st.message = DiagnosticStatus.WARN, f"{self._rtf:.2f}: computation slower than real time"
+        else:
+            st.level, st.message = DiagnosticStatus.OK, f"{self._rtf:.2f}"
+        st.values = [KeyValue(key="real_time_factor", value="none" if self._rtf is None else f"{self._rtf:.4f}"),
+                     KeyValue(key="window", value=f"{window:.3f}"),
+                     KeyValue(key="publish_rate", value=f"{self._rate:g}")]
+        arr.status.append(st)
+        return arr
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = RotorDynamicsNode()
+        # Single-threaded on purpose: rclpy's MultiThreadedExecutor costs more than it saves here
+        # (bench/bench_latency.py: 4x lower real-time factor, 20 Hz instead of 50 Hz output).
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        finally:
+            executor.shutdown(timeout_sec=5.0)   # let a running callback finish before destroy_node
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        rclpy.logging.get_logger("rotor_dynamics").fatal(f"bad parameters: {exc}")
+        code = 2
+    except Exception as exc:  # noqa: BLE001 - e.g. a parameter refused by its descriptor
+        if not rclpy.ok():
+            pass   # Ctrl-C during start-up shut the context down under the constructor
+        elif type(exc).__name__ in ("InvalidParameterValueException", "InvalidParameterTypeException"):
+            rclpy.logging.get_logger("rotor_dynamics").fatal(f"bad parameters: {exc}")
+            code = 2
+        else:
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -1,0 +1,93 @@
+"""The evaluator's overview plot (matplotlib, Agg backend, imported only when a plot is asked for).
+
+One PNG, 3 × 3 panels: left column flap, lag and pitch against time (blade 1, thin, and the
+multiblade coordinates: coning and first-harmonic tilt a1, b1, collective and cyclic lag, collective
+and cyclic pitch A1s, B1s); middle column every blade's angle against its own azimuth ψ_k (all
+samples, coloured by time, so trim changes show as separate loops); right column hub force, hub moment (published hub frame, x forward, y left,
+z up along the shaft) and the inflow states.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+
+def plot_table(path: str | Path, columns: Sequence[str], table: np.ndarray, num_blades: int,
+               title: str | None = None, phases: Sequence[tuple[float, float, str]] = ()) -> None:
+    """Write the overview PNG of an evaluator table (`evaluate.table_columns`)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    col = {c: i for i, c in enumerate(columns)}
+    t = table[:, col["time"]] - table[0, col["time"]]
+    deg = 180.0 / math.pi
+    N = num_blades
+    psi1 = table[:, col["rotor_azimuth"]]
+    fig, axes = plt.subplots(3, 3, figsize=(17, 11), constrained_layout=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    names = {"flap": ("β0 coning", "a1 (aft tilt)", "b1 (tilt to ψ=90°)"),
+             "lag": ("ζ0 collective", "ζ1c", "ζ1s"),
+             "pitch": ("θ collective", "A1s", "B1s")}
+    for row, (what, label) in enumerate((("flap", "flap β"), ("lag", "lag ζ (+ lagging)"), ("pitch", "pitch θ"))):
+        ax_t, ax_p = axes[row, 0], axes[row, 1]
+        q = np.stack([table[:, col[f"blade_{k}_{what}"]] for k in range(1, N + 1)], axis=1)
+        psik = psi1[:, None] + 2.0 * math.pi * np.arange(N)[None, :] / N
+        # multiblade coordinates: q_k = q0 − qc cos ψ_k − qs sin ψ_k (flap and pitch sign convention)
+        q0 = q.mean(axis=1)
+        qc = -2.0 / N * (q * np.cos(psik)).sum(axis=1) if N >= 3 else None
+        qs = -2.0 / N * (q * np.sin(psik)).sum(axis=1) if N >= 3 else None
+        if what == "lag" and N >= 3:
+            qc, qs = -qc, -qs          # lag: ζ_k = ζ0 + ζ1c cos ψ_k + ζ1s sin ψ_k
+        ax_t.plot(t, q[:, 0] * deg, lw=0.3, color="0.75", label="blade 1")
+        ax_t.plot(t, q0 * deg, lw=1.2, color=colors[0], label=names[what][0])
+        if qc is not None:
+            ax_t.plot(t, qc * deg, lw=1.2, color=colors[1], label=names[what][1])
+            ax_t.plot(t, qs * deg, lw=1.2, color=colors[2], label=names[what][2])
+        sc = ax_p.scatter(np.mod(psik, 2.0 * math.pi).ravel() * deg, (q * deg).ravel(),
+                          c=np.repeat(t, N), s=1.5, cmap="viridis", linewidths=0)
+        ax_t.set_ylabel(f"{label} [deg]")
+        ax_p.set_ylabel(f"{label} [deg]")
+        ax_p.set_xlim(0, 360)
+        ax_p.set_xticks(range(0, 361, 90))
+        ax_t.grid(alpha=0.3)
+        ax_p.grid(alpha=0.3)
+        ax_t.legend(loc="best", fontsize=7, ncol=2)
+        if row == 0:
+            ax_t.set_title("blade 1 and multiblade coordinates vs time")
+            ax_p.set_title("every blade vs its own azimuth ψ_k (0 = aft), colour = time")
+        fig.colorbar(sc, ax=ax_p, label="time [s]")
+        if row == 2:
+            ax_t.set_xlabel("time [s]")
+            ax_p.set_xlabel("azimuth ψ_k [deg]")
+    ax = axes[0, 2]
+    for c, name in zip(("fx", "fy", "fz"), ("F_x (fwd)", "F_y (left)", "F_z (up, shaft)")):
+        ax.plot(t, table[:, col[c]] / 1e3, lw=0.8, label=name)
+    ax.set_ylabel("hub force [kN]")
+    ax.set_title("loads of the blades on the hub (hub frame)")
+    ax = axes[1, 2]
+    for c, name in zip(("mx", "my", "mz"), ("M_x (roll)", "M_y (pitch)", "M_z (shaft)")):
+        ax.plot(t, table[:, col[c]] / 1e3, lw=0.8, label=name)
+    ax.set_ylabel("hub moment [kN·m]")
+    ax = axes[2, 2]
+    for c, name in zip(("lambda0", "lambda_s", "lambda_c"), ("λ0", "λs", "λc")):
+        ax.plot(t, table[:, col[c]], lw=0.8, label=name)
+    ax.set_ylabel("inflow ratio (÷ ΩR, + down)")
+    ax.set_xlabel("time [s]")
+    for ax in axes[:, 2]:
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+    for i, (start, end, name) in enumerate(phases):
+        for ax in list(axes[:, 0]) + list(axes[:, 2]):
+            if i % 2 == 0:
+                ax.axvspan(start, end, color="0.5", alpha=0.08, lw=0)
+        axes[2, 0].text(0.5 * (start + end), 0.01 + 0.05 * (i % 2), name, transform=axes[2, 0].get_xaxis_transform(),
+                        ha="center", va="bottom", fontsize=7, color="0.3")
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
