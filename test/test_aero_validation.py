@@ -909,7 +909,7 @@ if __name__ == "__main__":  # print the comparison table (docs/validation_aero.m
     t0 = time.time()
     rc = pytest.main(["-q", "-p", "no:cacheprovider", __file__])
     print(f"\n{time.time() - t0:.1f} s, exit {rc}\n")
-    print("| check | quantity | closed form | model | |diff| | tolerance | why |")
+    print("| check | quantity | closed form | model | abs diff | tolerance | why |")
     print("|---|---|---|---|---|---|---|")
     mod = sys.modules.get("test_aero_validation")
     for check, q, c, m, tol, why in (mod.REPORT if mod else REPORT):
