@@ -500,3 +500,23 @@ def test_lag_damper_damping_ratio(seq, target):
     assert abs(s.imag) > 0.0
     assert -s.real / abs(s) == pytest.approx(C / (2.0 * lag.I * nz * OMEGA), rel=1e-6)
     assert abs(s) == pytest.approx(nz * OMEGA, rel=1e-6)
+
+
+@pytest.mark.parametrize("seq", SEQUENCES)
+def test_equilibrium_state_is_steady_in_hover(seq):
+    """Rotor.equilibrium_state: in axisymmetric hover the blades' equilibrium is a fixed point of
+    the equations (every β̈, ζ̈ and λ̇0 vanish), with positive coning and mean lag (drag lags
+    the blade) and momentum inflow λ0 = √(C_T/2)/B. Tolerances: Newton converged to round-off
+    (1e-9 of Ω² for the accelerations); the inflow identity is exact at λ̇0 = 0."""
+    rotor = Rotor({"hinge_sequence": seq, "hinge_separation": 0.2 if seq != "LFP" else 0.0,
+                   "inflow_model": "uniform", "lag_spring": 2e4})
+    u = RotorInputs(motion=Motion(acceleration=np.array([0.0, 0.0, -9.80665])), rotor_speed=27.0, collective=0.32)
+    y = rotor.equilibrium_state(u)
+    N = rotor.N
+    dy = rotor.derivatives(y, u)
+    assert np.max(np.abs(dy[2 * N:4 * N])) < 1e-9 * 27.0**2
+    assert abs(dy[4 * N + 1]) < 1e-9
+    assert y[0] > 0.01 and y[N] > 0.0
+    CT = rotor.evaluate(y, u).coeffs[0]
+    B = rotor.params["tip_loss_factor"]
+    assert abs(y[4 * N + 1] - math.sqrt(CT / 2) / B) < 1e-9

@@ -198,6 +198,51 @@ class Rotor:
         y[4 * self.N + 1] = self.params["inflow_ratio"]
         return y
 
+    def equilibrium_state(self, u: "RotorInputs", azimuth: float = 0.0, iterations: int = 20) -> np.ndarray:
+        """The blades' steady (rotor-fixed) equilibrium for inputs u, all blades alike.
+
+        Newton on (β, ζ, λ0) with β̇ = ζ̇ = 0 so that the blade-averaged β̈, ζ̈ and λ̇0 vanish. In
+        hover with the shaft vertical this is the exact periodic solution (coning, mean lag,
+        momentum inflow); otherwise it removes the mean part of the start-up transient, which the
+        lightly damped lag mode would otherwise ring out over many seconds. Falls back to
+        `initial_state` if the iteration does not converge.
+        """
+        N = self.N
+        y0 = self.initial_state(azimuth)
+        model = self.params["inflow_model"] if self.params["air_density"] > 0.0 else "prescribed"
+        free = [0, 1, 2] if model != "prescribed" else [0, 1]
+
+        def residual(x):
+            y = y0.copy()
+            y[:N], y[N:2 * N] = x[0], x[1]
+            y[4 * N + 1] = x[2]
+            dy = self.derivatives(y, u)
+            return np.array([dy[2 * N:3 * N].mean(), dy[3 * N:4 * N].mean(), dy[4 * N + 1]])[free]
+
+        x = np.array([0.0, 0.0, y0[4 * N + 1]])
+        for _ in range(iterations):
+            r = residual(x)
+            J = np.empty((len(free), len(free)))
+            for j, k in enumerate(free):
+                h = 1e-6
+                xp = x.copy()
+                xp[k] += h
+                J[:, j] = (residual(xp) - r) / h
+            try:
+                dx = np.linalg.solve(J, -r)
+            except np.linalg.LinAlgError:
+                break
+            dx = np.clip(dx, -0.2, 0.2)
+            x[free] += dx
+            if np.max(np.abs(dx)) < 1e-12:
+                break
+        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[:2])) < 0.5 and np.max(np.abs(residual(x))) < 1e-6 * max(1.0, u.rotor_speed ** 2)):
+            return y0
+        y = y0.copy()
+        y[:N], y[N:2 * N] = x[0], x[1]
+        y[4 * N + 1] = x[2]
+        return y
+
     # -- pitch (eq. 55, C16-C17) ----------------------------------------------------------
     def pitch(self, psi_k, beta, zeta, beta_d, zeta_d, u: RotorInputs):
         K1, K2 = self.params["pitch_flap_coupling"], self.params["pitch_lag_coupling"]
