@@ -23,6 +23,7 @@ import argparse
 import importlib.util
 import os
 import shutil
+import struct
 import sys
 import tempfile
 import time
@@ -70,6 +71,7 @@ class Summary:
     columns: list[str] = field(default_factory=list)
     table: np.ndarray | None = None       # one row per output, `columns` (stamp_ns as float: use `stamps`)
     stamps: np.ndarray | None = None      # exact output stamps, int64 ns
+    phases: dict[str, float] = field(default_factory=dict)   # wall s: read, compute, bag, csv, plot
 
     @property
     def skipped_total(self) -> int:
@@ -220,14 +222,19 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
         total = sum(c.msgcount for c in conns)
         events: list[tuple] = []
         seq = 0
+        fast = {"odom": _fast_odom, "imu": _fast_imu, "accel": _fast_accel, "controls": _fast_controls}
         try:
             for conn, bag_t, raw in reader.messages(connections=conns):
                 seq += 1
-                progress.update("reading", seq, total)
+                if not seq % 1024:
+                    progress.update("reading", seq, total)
                 kind = kind_of[conn.id]
                 try:
-                    msg = reader.deserialize(raw, conn.msgtype)
-                    t, payload = _decode(kind, msg)
+                    try:   # a direct CDR read of the few fields used; rosbags decides anything unusual
+                        t, payload = fast[kind](raw)
+                    except Exception:  # noqa: BLE001
+                        msg = reader.deserialize(raw, conn.msgtype)
+                        t, payload = _decode(kind, msg)
                 except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
                     summary.undecodable += 1
                     continue
@@ -236,6 +243,7 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
                     summary.unstamped[kind] = summary.unstamped.get(kind, 0) + 1
                 summary.read[kind] += 1
                 events.append((t, KIND_ORDER[kind], seq, kind, payload))
+            progress.update("reading", seq, total)
         except EvalError:
             raise
         except Exception as exc:  # noqa: BLE001 - a truncated or corrupt storage file
@@ -263,6 +271,94 @@ def _decode(kind: str, msg) -> tuple[int, tuple]:
     return t, (list(msg.name), [float(x) for x in msg.position], [float(x) for x in msg.velocity])
 
 
+# Direct little-endian CDR reads of the input messages: the same numbers as rosbags' deserializer
+# (which takes over, via an exception, for anything these do not handle exactly: big-endian data,
+# a size that rosbags would refuse, odd strings). Offsets count from the end of the 4-byte
+# encapsulation header, as CDR alignment does.
+_HDR = struct.Struct("<iiI")       # sec, nanosec (as int, checked), frame_id length
+_U32 = struct.Struct("<I")
+_ODOM_D = struct.Struct("<85d")    # pose (7) + covariance (36) + twist (6) + covariance (36)
+_IMU_D = struct.Struct("<37d")
+_ACC_D = struct.Struct("<6d")
+
+
+def _string_end(raw, pos: int) -> int:
+    """Position after the CDR string at `pos` (aligned already); checks it decodes as rosbags does."""
+    (n,) = _U32.unpack_from(raw, pos)
+    if n == 0 or pos + 4 + n > len(raw):
+        raise ValueError("string")
+    bytes(raw[pos + 4:pos + 3 + n]).decode()
+    return pos + 4 + n
+
+
+def _align(pos: int, a: int) -> int:
+    return 4 + (pos - 4 + a - 1) // a * a
+
+
+def _header(raw) -> tuple[int, int]:
+    if bytes(raw[:2]) != b"\x00\x01":
+        raise ValueError("not little-endian CDR")
+    sec, nsec, _ = _HDR.unpack_from(raw, 4)
+    if nsec < 0:
+        raise ValueError("nanosec")
+    return sec * NS + nsec, _string_end(raw, 12)
+
+
+def _end_ok(raw, end: int) -> None:
+    if not end <= len(raw) <= end + 3:
+        raise ValueError("size")
+
+
+def _fast_odom(raw):
+    t, pos = _header(raw)
+    pos = _align(_string_end(raw, _align(pos, 4)), 8)
+    d = _ODOM_D.unpack_from(raw, pos)
+    _end_ok(raw, pos + 85 * 8)
+    return t, (d[3:7], d[43:46], d[46:49])
+
+
+def _fast_imu(raw):
+    t, pos = _header(raw)
+    pos = _align(pos, 8)
+    d = _IMU_D.unpack_from(raw, pos)
+    _end_ok(raw, pos + 37 * 8)
+    return t, (d[13:16], d[25:28])
+
+
+def _fast_accel(raw):
+    t, pos = _header(raw)
+    pos = _align(pos, 8)
+    d = _ACC_D.unpack_from(raw, pos)
+    _end_ok(raw, pos + 48)
+    return t, (d[0:3], d[3:6])
+
+
+def _fast_controls(raw):
+    t, pos = _header(raw)
+    pos = _align(pos, 4)
+    (count,) = _U32.unpack_from(raw, pos)
+    pos += 4
+    names = []
+    for _ in range(count):
+        pos = _align(pos, 4)
+        end = _string_end(raw, pos)
+        names.append(bytes(raw[pos + 4:end - 1]).decode())
+        pos = end
+    seqs = []
+    for _ in range(3):   # position, velocity, effort
+        pos = _align(pos, 4)
+        (n,) = _U32.unpack_from(raw, pos)
+        pos += 4
+        if n:
+            pos = _align(pos, 8)
+            seqs.append(list(struct.unpack_from(f"<{n}d", raw, pos)))
+            pos += 8 * n
+        else:
+            seqs.append([])
+    _end_ok(raw, pos)
+    return t, (names, seqs[0], seqs[1])
+
+
 def _feed(pipeline, kind: str, t: int, payload: tuple, summary: Summary) -> None:
     if kind == "odom":
         ok = pipeline.add_odometry(t, *payload)
@@ -287,18 +383,62 @@ def table_columns(num_blades: int) -> list[str]:
     return cols
 
 
-def _row(out, N: int) -> list[float]:
-    pos = out.positions
-    return ([float(out.stamp_ns), out.stamp_ns / NS, *map(float, out.force), *map(float, out.moment),
-             float(out.thrust), float(out.torque), float(out.power), *map(float, out.inflow), float(out.coning),
-             float(pos[3 * N]), float(out.velocities[3 * N])] + [float(x) for x in pos[:3 * N]])
+BLOCK = 50   # output instants per Pipeline.advance_many call
+
+
+def _streams(events: list[tuple]) -> dict[str, dict]:
+    """The sorted events split per topic kind: stamps (int64) and fields as arrays (controls: payloads)."""
+    per: dict[str, list] = {}
+    for e in events:
+        per.setdefault(e[3], []).append(e)
+    out = {}
+    for kind, evs in per.items():
+        t = np.array([e[0] for e in evs], dtype=np.int64)
+        if kind == "controls":
+            out[kind] = {"t": t, "payload": [e[4] for e in evs]}
+        else:
+            width = len(evs[0][4])
+            out[kind] = {"t": t, "fields": [np.array([e[4][i] for e in evs], dtype=float) for i in range(width)]}
+    return out
+
+
+def _concat(blocks):
+    from .pipeline import OutputBlock
+
+    cat = lambda name: np.concatenate([getattr(b, name) for b in blocks])  # noqa: E731
+    return OutputBlock(cat("stamps"), cat("force"), cat("moment"), blocks[0].names, cat("positions"),
+                       cat("velocities"), cat("thrust"), cat("torque"), cat("power"), cat("inflow"), cat("coning"))
+
+
+def _select(res, ok):
+    from .pipeline import OutputBlock
+
+    if np.all(ok):
+        return res
+    return OutputBlock(res.stamps[ok], res.force[ok], res.moment[ok], res.names, res.positions[ok], res.velocities[ok],
+                       res.thrust[ok], res.torque[ok], res.power[ok], res.inflow[ok], res.coning[ok])
+
+
+def _table(res, N: int) -> np.ndarray:
+    """One row per output, `table_columns(N)`."""
+    B = len(res.stamps)
+    tab = np.empty((B, 17 + 3 * N))
+    tab[:, 0] = res.stamps.astype(float)
+    tab[:, 1] = [s / NS for s in res.stamps.tolist()]    # exact int / int, as the stamp in seconds
+    tab[:, 2:5], tab[:, 5:8] = res.force, res.moment
+    tab[:, 8], tab[:, 9], tab[:, 10] = res.thrust, res.torque, res.power
+    tab[:, 11:14], tab[:, 14] = res.inflow, res.coning
+    tab[:, 15], tab[:, 16] = res.positions[:, 3 * N], res.velocities[:, 3 * N]
+    tab[:, 17:] = res.positions[:, :3 * N]
+    return tab
 
 
 def write_csv(path: Path, columns: list[str], table: np.ndarray, stamps: np.ndarray) -> None:
+    lines = [",".join(columns)]
+    for t, row in zip(stamps.tolist(), table[:, 2:].tolist()):
+        lines.append(f"{t},{t // NS}.{t % NS:09d}," + ",".join(map(repr, row)))
     with open(path, "w", newline="") as fh:
-        fh.write(",".join(columns) + "\n")
-        for t, row in zip(stamps, table):
-            fh.write(f"{int(t)},{int(t) // NS}.{int(t) % NS:09d}," + ",".join(repr(float(x)) for x in row[2:]) + "\n")
+        fh.write("\n".join(lines) + "\n")
 
 
 # -- outputs -----------------------------------------------------------------------------
@@ -351,30 +491,108 @@ def check_outputs(output: Path, extra: Sequence[Path | None], inputs: Sequence[P
     return finals
 
 
-def _write_bag(path: Path, storage: str, namespace: str, frame_id: str, outputs: list, ts) -> None:
-    from rosbags.rosbag2 import StoragePlugin, Writer
+def _cdr_string(text: str, pos: int) -> tuple[bytes, int]:
+    b = text.encode() + b"\x00"
+    pad = b"\x00" * (_align(pos, 4) - pos)
+    return pad + _U32.pack(len(b)) + b, _align(pos, 4) + 4 + len(b)
 
+
+def _templates(frame_id: str, names: list[str], m: int):
+    """CDR templates of /hub_wrench and /blade_states with the offsets of their numbers:
+    (bytes, structured dtype) per type; numbers go in through the dtype's fields."""
+    out = []
+    # WrenchStamped: header (stamp, frame_id), 6 doubles
+    head, pos = _cdr_string(frame_id, 12)
+    d0 = _align(pos, 8)
+    buf = b"\x00\x01\x00\x00" + b"\x00" * 8 + head + b"\x00" * (d0 - pos) + b"\x00" * 48
+    out.append((buf, np.dtype({"names": ["sec", "nsec", "w"], "formats": ["<i4", "<u4", ("<f8", 6)],
+                               "offsets": [4, 8, d0], "itemsize": len(buf)})))
+    # JointState: header (stamp, ""), names, position[m], velocity[m], effort[0]
+    parts, pos = [b"\x00\x01\x00\x00", b"\x00" * 8], 12
+    b_, pos = _cdr_string("", pos)
+    parts.append(b_)
+    parts.append(_U32.pack(len(names)))
+    pos += 4
+    for nm in names:
+        b_, pos = _cdr_string(nm, pos)
+        parts.append(b_)
+    offs = []
+    for n in (m, m):
+        q = _align(pos, 4)
+        parts.append(b"\x00" * (q - pos) + _U32.pack(n))
+        pos = q + 4
+        q = _align(pos, 8)
+        parts.append(b"\x00" * (q - pos) + b"\x00" * (8 * n))
+        offs.append(q)
+        pos = q + 8 * n
+    q = _align(pos, 4)
+    parts.append(b"\x00" * (q - pos) + _U32.pack(0))
+    buf = b"".join(parts)
+    out.append((buf, np.dtype({"names": ["sec", "nsec", "p", "v"], "formats": ["<i4", "<u4", ("<f8", m), ("<f8", m)],
+                               "offsets": [4, 8, offs[0], offs[1]], "itemsize": len(buf)})))
+    return out
+
+
+def _serialize_all(res, frame_id: str, ts) -> tuple[list[bytes], list[bytes]] | None:
+    """The CDR bytes of every /hub_wrench and /blade_states message, filled into templates with numpy;
+    None (use rosbags one by one) unless the first and last messages equal rosbags' own bytes."""
+    B = len(res.stamps)
+    sec, nsec = np.divmod(res.stamps, NS)
+    if B == 0 or sec.min() < 0 or sec.max() > 2**31 - 1:
+        return None
+    m = res.positions.shape[1]
+    (wb, wdt), (jb, jdt) = _templates(frame_id, list(res.names), m)
+    W = np.frombuffer(bytearray(wb * B), dtype=wdt)
+    W["sec"], W["nsec"] = sec, nsec
+    W["w"][:, :3], W["w"][:, 3:] = res.force, res.moment
+    J = np.frombuffer(bytearray(jb * B), dtype=jdt)
+    J["sec"], J["nsec"] = sec, nsec
+    J["p"], J["v"] = res.positions, res.velocities
+    wraw, jraw = W.tobytes(), J.tobytes()
+    lw, lj = wdt.itemsize, jdt.itemsize
+    wmsgs = [wraw[i * lw:(i + 1) * lw] for i in range(B)]
+    jmsgs = [jraw[i * lj:(i + 1) * lj] for i in range(B)]
+    for i in {0, B - 1}:
+        w, js = _messages(res, i, frame_id, ts)
+        if bytes(ts.serialize_cdr(w, WRENCH_TYPE)) != wmsgs[i] or bytes(ts.serialize_cdr(js, STATES_TYPE)) != jmsgs[i]:
+            return None
+    return wmsgs, jmsgs
+
+
+def _messages(res, i: int, frame_id: str, ts):
     T = ts.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
     Vector3, Wrench = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Wrench"]
     WrenchStamped, JointState = T[WRENCH_TYPE], T[STATES_TYPE]
+    sec, nsec = divmod(int(res.stamps[i]), NS)
+    f, m = res.force[i], res.moment[i]
+    w = WrenchStamped(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id),
+                      wrench=Wrench(force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])),
+                                    torque=Vector3(x=float(m[0]), y=float(m[1]), z=float(m[2]))))
+    js = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
+                    name=list(res.names), position=np.asarray(res.positions[i], dtype=np.float64),
+                    velocity=np.asarray(res.velocities[i], dtype=np.float64), effort=np.zeros(0, dtype=np.float64))
+    return w, js
+
+
+def _write_bag(path: Path, storage: str, namespace: str, frame_id: str, res, ts) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     writer = Writer(path, version=9, storage_plugin=plugin)
+    fast = _serialize_all(res, frame_id, ts)
     with writer:
         cw = writer.add_connection(topic_name(namespace, "hub_wrench"), WRENCH_TYPE, typestore=ts)
         cs = writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE, typestore=ts)
-        empty = np.zeros(0, dtype=np.float64)
-        for out in outputs:
-            sec, nsec = divmod(int(out.stamp_ns), NS)
-            f, m = out.force, out.moment
-            w = WrenchStamped(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id),
-                              wrench=Wrench(force=Vector3(x=float(f[0]), y=float(f[1]), z=float(f[2])),
-                                            torque=Vector3(x=float(m[0]), y=float(m[1]), z=float(m[2]))))
-            js = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
-                            name=list(out.names), position=np.asarray(out.positions, dtype=np.float64),
-                            velocity=np.asarray(out.velocities, dtype=np.float64), effort=empty)
-            writer.write(cw, int(out.stamp_ns), ts.serialize_cdr(w, WRENCH_TYPE))
-            writer.write(cs, int(out.stamp_ns), ts.serialize_cdr(js, STATES_TYPE))
+        write = writer.write
+        for i, t in enumerate(res.stamps.tolist()):
+            if fast is not None:
+                wraw, jraw = fast[0][i], fast[1][i]
+            else:
+                w, js = _messages(res, i, frame_id, ts)
+                wraw, jraw = ts.serialize_cdr(w, WRENCH_TYPE), ts.serialize_cdr(js, STATES_TYPE)
+            write(cw, t, wraw)
+            write(cs, t, jraw)
 
 
 def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict[str, Any], *,
@@ -400,54 +618,81 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
     tops = dict(DEFAULT_TOPICS)
     tops.update(topics or {})
     summary = Summary()
+    mark = time.perf_counter()
     data = read_inputs(inputs, tops, set(explicit_topics), summary, progress)
+    summary.phases["read"] = time.perf_counter() - mark
+    mark = time.perf_counter()
 
     pipeline = Pipeline(params)
+    pipeline.hold_inputs()          # inputs are fed a block ahead; advance_many keeps each instant causal
     rate = pipeline.params["publish_rate"]
     k0 = grid_index(data.first_ns - 1, rate) + 1
     k1 = grid_index(data.last_ns, rate)
     N = pipeline.rotor.N
-    outputs = []
-    rows = []
-    events, i, n_ev = data.events, 0, len(data.events)
     n_out = max(0, k1 - k0 + 1)
-    for j, k in enumerate(range(k0, k1 + 1)):
-        t_k = grid_time(k, rate)
-        while i < n_ev and events[i][0] <= t_k:
-            t, _, _, kind, payload = events[i]
-            _feed(pipeline, kind, t, payload, summary)
-            i += 1
-        out = pipeline.advance(t_k)
-        if not (np.all(np.isfinite(out.force)) and np.all(np.isfinite(out.moment))
-                and np.all(np.isfinite(out.positions)) and np.all(np.isfinite(out.velocities))):
-            continue   # as the node: a non-finite output is not published
-        outputs.append(out)
-        rows.append(_row(out, N))
-        progress.update("evaluating", j + 1, n_out)
+    streams = _streams(data.events)
+    ptr = {k: 0 for k in streams}
+
+    def feed_until(limit: int) -> None:
+        """Every message stamped <= limit not fed yet, in stamp order per topic (as `_feed`)."""
+        for kind, st in streams.items():
+            a = ptr[kind]
+            b = int(np.searchsorted(st["t"], limit, side="right"))
+            if b <= a:
+                continue
+            ptr[kind] = b
+            if kind == "controls":
+                for j in range(a, b):
+                    _feed(pipeline, kind, int(st["t"][j]), st["payload"][j], summary)
+            else:
+                summary.skipped[kind] += pipeline.add_many(kind, st["t"][a:b], *(f[a:b] for f in st["fields"]))
+
+    blocks = []
+    k = k0
+    while k <= k1:
+        kb = k if k == k0 else min(k1, k + BLOCK - 1)
+        ts = [grid_time(kk, rate) for kk in range(k, kb + 1)]
+        feed_until(ts[-1])
+        blocks.append(pipeline.advance_many(ts))
+        pipeline.trim_inputs()
+        k = kb + 1
+        progress.update("evaluating", k - k0, n_out)
     progress.close()
-    summary.outputs = len(outputs)
-    if not outputs:
+    res = _concat(blocks) if blocks else None
+    ok = (np.all(np.isfinite(res.force), 1) & np.all(np.isfinite(res.moment), 1)
+          & np.all(np.isfinite(res.positions), 1) & np.all(np.isfinite(res.velocities), 1)) if res else np.zeros(0, bool)
+    summary.outputs = int(np.count_nonzero(ok))   # as the node: a non-finite output is not published
+    if not summary.outputs:
         raise EvalError(f"the inputs span {(data.last_ns - data.first_ns) / NS:.3f} s and contain no output "
                         f"instant of the {rate:g} Hz grid")
-    summary.first_ns, summary.last_ns = outputs[0].stamp_ns, outputs[-1].stamp_ns
+    res = _select(res, ok)
+    stamps = res.stamps
+    summary.first_ns, summary.last_ns = int(stamps[0]), int(stamps[-1])
     h = pipeline.health
     summary.resets, summary.time_jumps = h.resets, h.time_jumps
     summary.unknown_joints = set(h.unknown_joints)
     summary.columns = table_columns(N)
-    summary.table = np.array(rows, dtype=float)
-    summary.stamps = np.array([o.stamp_ns for o in outputs], dtype=np.int64)
+    summary.table = _table(res, N)
+    summary.stamps = stamps.astype(np.int64)
+    summary.phases["compute"] = time.perf_counter() - mark
 
     staging = _Staging(finals)
     try:
-        _write_bag(staging.temp(0), storage, namespace, pipeline.params["hub_frame_id"], outputs, _typestore())
+        mark = time.perf_counter()
+        _write_bag(staging.temp(0), storage, namespace, pipeline.params["hub_frame_id"], res, _typestore())
+        summary.phases["bag"] = time.perf_counter() - mark
         idx = 1
         if csv_p is not None:
+            mark = time.perf_counter()
             write_csv(staging.temp(idx), summary.columns, summary.table, summary.stamps)
+            summary.phases["csv"] = time.perf_counter() - mark
             idx += 1
         if plot_p is not None:
             from .plotting import plot_table
 
+            mark = time.perf_counter()
             plot_table(staging.temp(idx), summary.columns, summary.table, N, title=plot_title, phases=plot_phases)
+            summary.phases["plot"] = time.perf_counter() - mark
         staging.commit()
     except EvalError:
         staging.cleanup()

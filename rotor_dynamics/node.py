@@ -12,6 +12,12 @@ the offline evaluator:
   backlog of more than `MAX_PENDING` instants (a clock jump, or a machine too slow for real time)
   is skipped to the latest instant and counted. The offline evaluator uses the same grid, so a
   bag replayed with `/clock` gives the same numbers live and offline.
+- Input trigger (low latency): the input callback that *completes* an instant processes it at
+  once instead of leaving it to the next timer tick. Instant t_k is complete when it is <= now
+  and every input topic heard from within `input_timeout` has delivered a message stamped >= t_k
+  (topics arrive in stamp order, so nothing stamped <= t_k can still come). It does the same
+  work as the timer (`step_to`), only earlier, and only for a backlog of at most `MAX_PENDING`
+  instants; the timer stays the fallback (a topic that stopped, a clock jump). docs/node.md.
 - Parameters are declared from the one schema (`rotor_dynamics.core.schema.SCHEMA`); a change set
   is validated as a whole by the schema and refused with the schema's reason, and applied at the
   next step.
@@ -126,6 +132,11 @@ class RotorDynamicsNode(Node):
         self._callback_errors = 0
         self._warned_joints: set[str] = set()
         self._warned_unstamped: set[str] = set()
+        self._step_lock = threading.Lock()     # step_to runs from the timer or from an input callback
+        self._newest: dict[str, int] = {}       # newest stamp per input topic (ns)
+        self._heard: dict[str, int] = {}        # ROS time of the last message per input topic (ns)
+        self._t_last: int | None = None
+        self.triggered = 0                      # output instants processed by the input trigger
 
         for p in SCHEMA:
             default = list(p.default) if isinstance(p.default, list) else p.default
@@ -138,7 +149,7 @@ class RotorDynamicsNode(Node):
         self.add_post_set_parameters_callback(self._queue_parameters)
 
         # state of the output grid and statistics
-        self._t_last: int | None = None         # last processed output instant (ns)
+        self._t_last = None                     # last processed output instant (ns)
         self.skipped_instants = 0
         self.clock_jumps = 0
         self.published = 0
@@ -246,6 +257,37 @@ class RotorDynamicsNode(Node):
             self._inbox_overflow += 1
         self._inbox.append((kind, t_ns, payload))
         self._received[kind] += 1
+        try:
+            self._trigger(kind, t_ns)
+        except Exception as exc:  # noqa: BLE001 - report, keep the node alive
+            self._callback_failed("input trigger", exc)
+
+    def _trigger(self, kind: str, t_ns: int) -> None:
+        """Process the output instants this message completes (see the module docstring)."""
+        now = self.get_clock().now().nanoseconds
+        if t_ns > self._newest.get(kind, -1):
+            self._newest[kind] = t_ns
+        self._heard[kind] = now
+        if self._t_last is None:
+            return
+        target = min(now, self._complete_until(now))
+        rate = self._rate
+        k_first = grid_index(self._t_last, rate) + 1
+        if grid_time(k_first, rate) > target or grid_index(target, rate) - k_first + 1 > MAX_PENDING:
+            return
+        if not self._step_lock.acquire(blocking=False):
+            return   # the timer is stepping; it will publish these instants
+        try:
+            self.triggered += len(self.step_to(now, until_ns=target))
+        finally:
+            self._step_lock.release()
+
+    def _complete_until(self, now: int) -> int:
+        """Every input topic heard from within input_timeout has delivered a message stamped at or
+        after this instant (ns): no message stamped at or before it can still arrive."""
+        timeout = self.pipeline.params["input_timeout"] * NS
+        active = [self._newest[k] for k, h in self._heard.items() if now - h <= timeout]
+        return min(active) if active else now
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -316,16 +358,25 @@ class RotorDynamicsNode(Node):
     # -- output grid -----------------------------------------------------------------------
     def _on_timer(self) -> None:
         try:
-            self.step_to(self.get_clock().now().nanoseconds)
+            clock = self.get_clock()
+            now = clock.now().nanoseconds
+            until = None
+            if self._t_last is not None and not clock.ros_time_is_active:
+                # wall time: an instant whose inputs are not complete yet is left to the input trigger
+                # for up to one output period (then processed anyway: a late or stopped topic)
+                until = max(self._complete_until(now), now - int(NS / self._rate))
+            with self._step_lock:
+                self.step_to(now, until_ns=until)
         except Exception as exc:  # noqa: BLE001 - report, keep the node alive
             self._callback_failed("timer", exc)
 
-    def step_to(self, now_ns: int) -> list:
-        """Process the output instants up to now_ns (see the module docstring); returns them."""
+    def step_to(self, now_ns: int, until_ns: int | None = None) -> list:
+        """Process the output instants up to now_ns (or until_ns, if earlier; see the module
+        docstring); returns them."""
         self._apply_pending()
         self._drain_inbox()
         rate = self._rate
-        k_now = grid_index(now_ns, rate)
+        k_now = grid_index(now_ns if until_ns is None else min(now_ns, until_ns), rate)
         if k_now < 0:
             return []
         if self._t_last is None or now_ns < self._t_last:
@@ -333,7 +384,7 @@ class RotorDynamicsNode(Node):
                 self.clock_jumps += 1
                 self.get_logger().warning(f"time jumped backwards by {(self._t_last - now_ns) / NS:.3f} s; "
                                           "restarting the time base")
-            ks = [k_now]
+            ks = [grid_index(now_ns, rate)]
         else:
             k_first = grid_index(self._t_last, rate) + 1
             if k_first > k_now:

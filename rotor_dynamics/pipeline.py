@@ -11,6 +11,11 @@ interval). Samples stamped later stay queued for the next call. The core is inte
 previous output time to t in n equal RK4 steps, n = ceil(Δt / (azimuth_step/Ω)), so every step
 is at most one azimuth step and the last lands exactly on t.
 
+Many instants at once (the offline evaluator): after `hold_inputs`, inputs may be fed ahead, in
+stamp order, and `advance_many(times)` returns what `advance(t)` would for each t had only the
+samples stamped <= t been fed: every input row carries the causal limit of its own output
+interval (`input_rows`), and one compiled call integrates all the intervals (the same numbers).
+
 Bad input never poisons the state: a sample with a NaN/Inf field is refused (counted, reported),
 a stamp more than `MAX_REWIND` before the last output restarts the time base (a bag restarting),
 a gap longer than `MAX_CATCHUP` is skipped without integrating (the state is held), and a
@@ -32,7 +37,7 @@ import numpy as np
 from .core import kernel
 from .core.rotor import Rotor, RotorInputs
 from .core.schema import BY_NAME, validate
-from .frames import HubFrame, specific_force_at_cg
+from .frames import FLU_TO_FRD, HubFrame, specific_force_at_cg
 
 NS = 1_000_000_000
 MAX_REWIND_NS = 1_000_000          # 1 ms backwards = a new time base
@@ -64,7 +69,8 @@ class Signal:
     """A time series of vector samples (stamp ns, value) with causal linear interpolation."""
 
     def __init__(self, maxlen: int = 64) -> None:
-        self.maxlen = maxlen
+        self.maxlen = maxlen           # interpolation sees the last `maxlen` samples <= the limit
+        self.capacity: int | None = maxlen   # samples held (None: unbounded, see Pipeline.hold_inputs)
         self.stamps: list[int] = []
         self.values: list[np.ndarray] = []
 
@@ -80,8 +86,20 @@ class Signal:
         else:
             self.stamps.append(t_ns)
             self.values.append(value)
-        if len(self.stamps) > self.maxlen:
+        if self.capacity is not None and len(self.stamps) > self.capacity:
             del self.stamps[0], self.values[0]
+
+    def extend(self, stamps: Sequence[int], values: np.ndarray) -> None:
+        """Append samples with strictly increasing stamps, all later than the held ones (the
+        same as `add` one by one, which the caller guarantees), without the capacity trim."""
+        self.stamps.extend(int(t) for t in stamps)
+        self.values.extend(np.asarray(values, float))
+
+    def trim(self, limit_ns: int) -> None:
+        """Drop samples no output after limit_ns can see: keep `maxlen` at or before it."""
+        n = int(np.searchsorted(self.stamps, limit_ns, side="right"))
+        if n > self.maxlen:
+            del self.stamps[:n - self.maxlen], self.values[:n - self.maxlen]
 
     def clear(self) -> None:
         self.stamps.clear()
@@ -100,8 +118,10 @@ class Signal:
         n = int(np.searchsorted(self.stamps, limit_ns, side="right"))
         if n == 0:
             return None
-        t = np.asarray(self.stamps[:n], float)
-        v = np.asarray(self.values[:n], float)
+        lo = max(0, n - self.maxlen)   # 0 unless more than maxlen samples are held
+        t = np.asarray(self.stamps[lo:n], float)
+        v = np.asarray(self.values[lo:n], float)
+        n -= lo
         times = np.asarray(times_ns, float)
         if n == 1:
             return np.repeat(v, times.size, 0), np.zeros((times.size, v.shape[1]))
@@ -111,6 +131,39 @@ class Signal:
         frac = np.clip(times - t[i], 0.0, t[i + 1] - t[i]) / NS
         val = v[i] + sl * frac[:, None]
         return val, sl
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps int64 (S,), values (S, d)) of the held samples."""
+        if not self.stamps:
+            return np.zeros(0, np.int64), np.zeros((0, 1))
+        return np.array(self.stamps, dtype=np.int64), np.array(self.values, dtype=float)
+
+    def sample_rows(self, times_ns: np.ndarray, limits_ns: np.ndarray, held=None):
+        """`sample` with a causal limit per row: (values, slopes, count) where count[r] is the number
+        of samples <= limits_ns[r]. Row r has exactly the numbers of `sample(times_ns[r:r+1],
+        limits_ns[r])` when count[r] > 0 (rows with count 0 are garbage: the caller splits on them).
+        """
+        st, v = held if held is not None else self.arrays()
+        times = np.asarray(times_ns, float)
+        K = times.size
+        cnt = np.searchsorted(st, limits_ns, side="right")
+        d = v.shape[1] if v.size else 1
+        if st.size < 2:
+            val = np.repeat(v[:1], K, 0) if st.size else np.zeros((K, d))
+            return val, np.zeros((K, d)), cnt
+        lo = np.maximum(cnt - self.maxlen, 0)
+        t = st.astype(float)
+        hi = np.maximum(cnt - 2, 0)
+        i = np.minimum(np.maximum(np.searchsorted(t, times, side="right") - 1, lo), hi)
+        slope = (v[1:] - v[:-1]) / ((t[1:] - t[:-1]) / NS)[:, None]
+        sl = slope[i]
+        frac = np.clip(times - t[i], 0.0, t[i + 1] - t[i]) / NS
+        val = v[i] + sl * frac[:, None]
+        one = cnt == 1
+        if np.any(one):
+            val[one] = v[0]
+            sl[one] = 0.0
+        return val, sl, cnt
 
 
 @dataclass
@@ -141,6 +194,69 @@ class Health:
     steps: int = 0
 
 
+_RESET_REASONS = {1: "non-finite rotor state", 2: f"flap or lag angle beyond {math.degrees(MAX_ANGLE):.0f} deg",
+                  3: f"flap or lag rate beyond {MAX_RATE:g} rad/s"}
+
+
+@dataclass
+class OutputBlock:
+    """Many `Output`s as arrays (row j = output j); `output(j)` gives the `Output` itself."""
+
+    stamps: np.ndarray         # int64 ns
+    force: np.ndarray          # (B, 3)
+    moment: np.ndarray
+    names: list[str]
+    positions: np.ndarray      # (B, 3N + 1)
+    velocities: np.ndarray
+    thrust: np.ndarray         # (B,)
+    torque: np.ndarray
+    power: np.ndarray
+    inflow: np.ndarray         # (B, 3)
+    coning: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+    def output(self, j: int) -> Output:
+        return Output(stamp_ns=int(self.stamps[j]), force=self.force[j].copy(), moment=self.moment[j].copy(),
+                      names=list(self.names), positions=self.positions[j].copy(), velocities=self.velocities[j].copy(),
+                      thrust=float(self.thrust[j]), torque=float(self.torque[j]), power=float(self.power[j]),
+                      inflow=self.inflow[j].copy(), coning=float(self.coning[j]))
+
+    @classmethod
+    def of(cls, pipeline: "Pipeline", outs: list[Output]) -> "OutputBlock":
+        N = pipeline.rotor.N
+        m = 3 * N + 1
+        st = lambda xs, d: np.array(xs, float).reshape(len(outs), d)  # noqa: E731
+        return cls(np.array([o.stamp_ns for o in outs], np.int64), st([o.force for o in outs], 3),
+                   st([o.moment for o in outs], 3), _joint_names(N), st([o.positions for o in outs], m),
+                   st([o.velocities for o in outs], m), np.array([o.thrust for o in outs], float),
+                   np.array([o.torque for o in outs], float), np.array([o.power for o in outs], float),
+                   st([o.inflow for o in outs], 3), np.array([o.coning for o in outs], float))
+
+    @classmethod
+    def from_arrays(cls, pipeline: "Pipeline", stamps, Y, OUT, PITCH, u_rows) -> "OutputBlock":
+        """What `Pipeline._output` computes, row by row (same operations on (B, .) arrays)."""
+        rotor, F = pipeline.rotor, pipeline.frame
+        N = rotor.N
+        force, moment = OUT[:, kernel.O_F:kernel.O_F + 3], OUT[:, kernel.O_M:kernel.O_M + 3]
+        Om = u_rows[:, kernel.U_OM]
+        B = len(stamps)
+        pos = np.empty((B, 3 * N + 1))
+        vel = np.empty((B, 3 * N + 1))
+        pos[:, 0:3 * N:3], pos[:, 1:3 * N:3], pos[:, 2:3 * N:3] = Y[:, :N], Y[:, N:2 * N], PITCH[:, 0]
+        vel[:, 0:3 * N:3], vel[:, 1:3 * N:3], vel[:, 2:3 * N:3] = Y[:, 2 * N:3 * N], Y[:, 3 * N:4 * N], PITCH[:, 1]
+        pos[:, -1], vel[:, -1] = np.remainder(Y[:, 4 * N], 2.0 * math.pi), Om
+        torque = moment[:, 2].copy()
+        mom = -(moment @ F.M.T) if F.clockwise else moment
+        return cls(np.asarray(stamps, np.int64), (force @ F.M.T) @ FLU_TO_FRD.T, mom @ FLU_TO_FRD.T, _joint_names(N),
+                   pos, vel, -force[:, 2], torque, torque * Om, Y[:, 4 * N + 1:].copy(), np.mean(Y[:, :N], axis=1))
+
+
+def _joint_names(N: int) -> list[str]:
+    return [f"blade_{k + 1}_{q}" for k in range(N) for q in ("flap", "lag", "pitch")] + ["rotor"]
+
+
 def _finite(*arrays) -> bool:
     return all(np.all(np.isfinite(np.asarray(a, float))) for a in arrays)
 
@@ -157,6 +273,7 @@ class Pipeline:
         self.accel = Signal()          # a (3), ω̇ (3)
         self.controls = Signal()       # θ0, A1s, B1s, θ̇0, Ȧ1s, Ḃ1s (last known values)
         self.rotor_speed = Signal()    # Ω
+        self._rate_flags = Signal()    # the has-rate flags after each controls sample (for input_rows)
         self._control_state = np.zeros(6)
         self._control_has_rate = np.zeros(3, bool)
         self._build(self.params, restart=True)
@@ -234,18 +351,71 @@ class Pipeline:
                 unknown.append(name)
         self._control_state, self._control_has_rate = state, has_rate
         self.controls.add(t_ns, state.copy())
+        self._rate_flags.add(t_ns, has_rate.astype(float))
         if omega is not None:
             self.rotor_speed.add(t_ns, np.array([float(omega)]))
         self.health.unknown_joints.update(unknown)
         return unknown
 
+    def add_many(self, kind: str, stamps: np.ndarray, *fields: np.ndarray) -> int:
+        """`add_odometry` / `add_imu` / `add_accel` for many samples at once (kind "odom", "imu",
+        "accel"; fields as those methods' arguments, one row per sample), sorted by stamp with
+        ties in arrival order. The same result as adding them one by one; returns the number
+        refused."""
+        t = np.asarray(stamps, np.int64)
+        if t.size == 0:
+            return 0
+        fields = tuple(np.asarray(f, float).reshape(t.size, -1) for f in fields)
+        if kind == "odom":
+            targets = (self.odom_pose, self.odom_twist)
+        else:
+            targets = (self.imu if kind == "imu" else self.accel,)
+        held = targets[0].stamps
+        if (np.any(t[1:] < t[:-1]) or (held and int(t[0]) <= held[-1])
+                or (self.t_ns is not None and int(t[0]) < self.t_ns - MAX_REWIND_NS)):
+            add = {"odom": self.add_odometry, "imu": self.add_imu, "accel": self.add_accel}[kind]
+            return sum(not add(int(ti), *(f[j] for f in fields)) for j, ti in enumerate(t))
+        ok = np.all(np.isfinite(np.concatenate(fields, 1)), axis=1)
+        if kind == "odom":
+            q = fields[0]
+            ok &= np.sqrt(np.sum(q * q, axis=1)) >= 1e-9
+        refused = int(t.size - np.count_nonzero(ok))
+        self.health.dropped[kind] += refused
+        t = t[ok]
+        fields = tuple(f[ok] for f in fields)
+        last = np.append(t[1:] != t[:-1], True)    # equal stamps: the newest value wins
+        t = t[last]
+        fields = tuple(f[last] for f in fields)
+        if kind == "odom":
+            self.odom_pose.extend(t, fields[0])
+            self.odom_twist.extend(t, np.concatenate([fields[1], fields[2]], 1))
+        elif kind == "imu":
+            self.imu.extend(t, np.concatenate([fields[1], fields[0]], 1))
+        else:
+            self.accel.extend(t, np.concatenate([fields[0], fields[1]], 1))
+        return refused
+
+    def hold_inputs(self) -> None:
+        """Let the input buffers grow (inputs fed ahead of `advance_many`); `trim_inputs` bounds them."""
+        for sg in self._signals():
+            sg.capacity = None
+
+    def trim_inputs(self) -> None:
+        """Drop held samples that no output after the last one can see."""
+        if self.t_ns is not None:
+            for sg in self._signals():
+                sg.trim(self.t_ns)
+
     def _maybe_rewind(self, t_ns: int) -> None:
         if self.t_ns is not None and t_ns < self.t_ns - MAX_REWIND_NS:
             self.restart_time()
 
+    def _signals(self) -> tuple[Signal, ...]:
+        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed, self._rate_flags)
+
     def restart_time(self) -> None:
         """A new time base (bag restarted, clock reset): forget inputs, keep the blade states."""
-        for s in (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed):
+        for s in self._signals():
             s.clear()
         self.t_ns = None
         self.health.time_jumps += 1
@@ -253,15 +423,35 @@ class Pipeline:
     # -- input assembly ----------------------------------------------------------------------
     def input_table(self, times_ns: np.ndarray, limit_ns: int) -> np.ndarray:
         """Kernel input rows (`kernel.U_*`, hub-body axes, mirrored for cw) at the given times."""
+        times = np.asarray(times_ns, float)
+        return self._assemble(times.size, self.odom_pose.sample(times, limit_ns), self.odom_twist.sample(times, limit_ns),
+                              self.imu.sample(times, limit_ns), self.accel.sample(times, limit_ns),
+                              self.controls.sample(times, limit_ns), self.rotor_speed.sample(times, limit_ns),
+                              self._control_has_rate[None, :])
+
+    def input_rows(self, times_ns: np.ndarray, limits_ns: np.ndarray) -> np.ndarray:
+        """`input_table` with a causal limit per row: row r equals
+        `input_table(times_ns[r:r+1], limits_ns[r])[0]` for inputs fed in stamp order (the
+        controls' has-rate flags are those after the last controls sample <= limits_ns[r]).
+        Limits must be non-decreasing."""
+        times = np.asarray(times_ns, float)
+        limits = np.asarray(limits_ns, np.int64)
+        sigs = (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed, self._rate_flags)
+        res = [sg.sample_rows(times, limits) for sg in sigs]
+        present = np.stack([r[2] > 0 for r in res], 1)       # (K, 7), monotone along the rows
+        flags_row = res[6][0] > 0.5                            # (K, 3)
+        U = np.empty((times.size, kernel.NU))
+        change = np.flatnonzero(np.any(present[1:] != present[:-1], axis=1)) + 1
+        for a, b in zip(np.r_[0, change], np.r_[change, times.size]):
+            got = [(r[0][a:b], r[1][a:b]) if present[a, j] else None for j, r in enumerate(res[:6])]
+            has_rate = flags_row[a:b] if present[a, 6] else self._control_has_rate[None, :]
+            U[a:b] = self._assemble(b - a, *got, has_rate)
+        return U
+
+    def _assemble(self, K: int, pose, twist, imu, acc, ctl, om, has_rate) -> np.ndarray:
         p = self.params
         F = self.frame
-        times = np.asarray(times_ns, float)
-        K = times.size
         zeros = np.zeros((K, 3))
-        pose = self.odom_pose.sample(times, limit_ns)
-        twist = self.odom_twist.sample(times, limit_ns)
-        imu = self.imu.sample(times, limit_ns)
-        acc = self.accel.sample(times, limit_ns)
         if pose is not None:  # gravity in the base frame: g_base = R^T (0, 0, −g), third row of R
             q = pose[0] / np.linalg.norm(pose[0], axis=1, keepdims=True)
             x, y, z, w = q.T
@@ -284,13 +474,11 @@ class Pipeline:
             a_minus_g = acc[0][:, :3] - g_base
         else:
             a_minus_g = vdot + np.cross(w_, v) - g_base   # eq. 28: a_o = ∂v/∂t + ω × v
-        ctl = self.controls.sample(times, limit_ns)
         if ctl is not None:
             cs = ctl[0]
-            rates = np.where(self._control_has_rate[None, :], cs[:, 3:], ctl[1][:, :3])
+            rates = np.where(has_rate, cs[:, 3:], ctl[1][:, :3])
         else:
             cs, rates = np.zeros((K, 6)), zeros
-        om = self.rotor_speed.sample(times, limit_ns)
         U = np.zeros((K, kernel.NU))
         U[:, kernel.U_V:kernel.U_V + 3] = F.polar_rows(v)
         U[:, kernel.U_A:kernel.U_A + 3] = F.polar_rows(a_minus_g)
@@ -332,7 +520,8 @@ class Pipeline:
         rotor = self.rotor
         t0 = self.t_ns
         if t_ns > t0:
-            om0 = self.input_table(np.array([t0]), t_ns)[0, kernel.U_OM]
+            om = self.rotor_speed.sample(np.array([t0]), t_ns)   # the U_OM column of input_table
+            om0 = om[0][0, 0] if om is not None else self.params["rotor_speed"]
             span = (t_ns - t0) / NS
             n = max(1, math.ceil(span / rotor.time_step(om0) - 1e-9))
             dt = span / n
@@ -347,6 +536,51 @@ class Pipeline:
         self.t_ns = t_ns
         return self._output(t_ns, u_row)
 
+    def advance_many(self, times_ns: Sequence[int]) -> "OutputBlock":
+        """`advance(t)` for every t of an increasing sequence, in one call: the same numbers.
+
+        For inputs fed ahead (`hold_inputs`), in stamp order, up to the last instant: every row of
+        interval (t_{j-1}, t_j] is built with the causal limit t_j, exactly what `advance(t_j)`
+        sees when the samples stamped <= t_j (and no later ones) have been fed, and one compiled
+        call integrates all the intervals, checks the state after each (`_checked`) and evaluates
+        the loads at each instant. Falls back to `advance` one by one where its special cases
+        apply (first instant, a rewind or gap, no compiled kernel).
+        """
+        ts = [int(t) for t in times_ns]
+        rotor = self.rotor
+        fast = (rotor.use_kernel and bool(ts) and self.t_ns is not None
+                and all(b > a for a, b in zip([self.t_ns] + ts[:-1], ts))
+                and all(b - a <= MAX_CATCHUP_NS for a, b in zip([self.t_ns] + ts[:-1], ts)))
+        if not fast:
+            return OutputBlock.of(self, [self.advance(t) for t in ts])
+        t_end = np.array(ts, np.int64)
+        t_beg = np.r_[np.int64(self.t_ns), t_end[:-1]]
+        om_val, _, om_cnt = self.rotor_speed.sample_rows(t_beg, t_end)   # the U_OM column of input_table
+        om0 = np.where(om_cnt > 0, om_val[:, 0], float(self.params["rotor_speed"]))
+        step = self.params["azimuth_step"]
+        aom = np.abs(om0)
+        dtmax = np.where(aom > step / 0.005, step / np.where(aom > 0, aom, 1.0), 0.005)
+        span = (t_end - t_beg) / NS
+        n = np.maximum(1, np.ceil(span / dtmax - 1e-9)).astype(np.int64)
+        dt = span / n
+        rows = 2 * n + 1
+        offs = np.r_[0, np.cumsum(rows)]
+        seg = np.repeat(np.arange(len(ts)), rows)
+        j = np.arange(offs[-1]) - offs[seg]
+        times = t_beg.astype(float)[seg] + j.astype(float) * ((0.5 * dt) * NS)[seg]
+        times[offs[1:] - 1] = t_end.astype(float)
+        U = self.input_rows(times, t_end[seg])
+        Y, OUT, PITCH, codes = kernel.integrate_block(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
+                                                      np.ascontiguousarray(self.y, float), dt, n, offs, U,
+                                                      float(self.params["inflow_ratio"]), MAX_ANGLE, MAX_RATE)
+        self.health.steps += int(n.sum())
+        for c in codes[codes > 0]:
+            self.health.resets += 1
+            self.health.last_error = _RESET_REASONS[int(c)] + ": blades reset to equilibrium"
+        self.y = Y[-1].copy()
+        self.t_ns = ts[-1]
+        return OutputBlock.from_arrays(self, t_end, Y, OUT, PITCH, U[offs[1:] - 1])
+
     def _checked(self, y: np.ndarray) -> np.ndarray:
         N = self.rotor.N
         bad = None
@@ -358,7 +592,7 @@ class Pipeline:
             bad = f"flap or lag rate beyond {MAX_RATE:g} rad/s"
         if bad is None:
             return y
-        self.health.resets += 1
+        self.health.resets += 1  # (kernel.integrate_block makes the same checks: _RESET_REASONS)
         self.health.last_error = bad + ": blades reset to equilibrium"
         fresh = self.rotor.initial_state(azimuth=float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0)
         return fresh

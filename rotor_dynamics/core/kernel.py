@@ -19,7 +19,7 @@ import numpy as np
 try:  # numba is an install requirement, but the package still works (slowly) without it
     import numba
 
-    _njit = numba.njit(cache=True, nogil=True)
+    _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
     AVAILABLE = True
 except ImportError:  # pragma: no cover
     AVAILABLE = False
@@ -207,6 +207,13 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     Cs = 0.0
     Cc = 0.0
     zero = (0.0, 0.0, 0.0)
+    # per-element constants, once per call instead of once per blade (the same operations)
+    xrs = np.empty(ne)
+    qws = np.empty(ne)
+    qfac = 0.5 * rho_air * cfg[C_CHORD]
+    for j in range(ne):
+        xrs[j] = elem[0, j] / R
+        qws[j] = qfac * elem[2, j]
     for k in range(N):
         pk = psi + 2.0 * math.pi * k / N
         beta, zeta, bd, zd = y[k], y[N + k], y[2 * N + k], y[3 * N + k]
@@ -330,7 +337,6 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             T0, T1, P0, P1 = _dot(base, X), _dot(slope, X), _dot(base, Z), _dot(slope, Z)
             xb0, xb1, zb0, zb1 = _dot(X, Jb0), _dot(X, Jb1), _dot(Z, Jb0), _dot(Z, Jb1)
             xz0, xz1, zz0, zz1 = _dot(X, Jz0), _dot(X, Jz1), _dot(Z, Jz0), _dot(Z, Jz1)
-            qfac = 0.5 * rho_air * cfg[C_CHORD]
             inv_a = 1.0 / cfg[C_SOUND]
             sp, cp = math.sin(pout), math.cos(pout)
             sD1 = 0.0
@@ -338,8 +344,8 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             sD1r = 0.0
             sL1r = 0.0
             for j in range(ne):
-                rho_e, width, lifting, twist = elem[1, j], elem[2, j], elem[3, j], elem[4, j]
-                xr = elem[0, j] / R
+                rho_e, lifting, twist = elem[1, j], elem[3, j], elem[4, j]
+                xr = xrs[j]
                 li = OmR * (lam0 + xr * (lam1 * sk + lam2 * ck))
                 uT = T0 + rho_e * T1 - li * X[2]
                 uP = P0 + rho_e * P1 - li * Z[2]
@@ -355,7 +361,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
                 ct = cp * elem[6, j] - sp * elem[5, j]
                 cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a,
                                   sf * ct + cf * st, cf * ct - sf * st)
-                qd = qfac * width * U
+                qd = qws[j] * U          # (qfac · width) · U, as before
                 dL = qd * cl * lifting
                 dD = qd * cd
                 D1 = dD * uT - dL * uP
@@ -448,3 +454,42 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
             y[i] = y[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         y[4 * N] = y[4 * N] % (2.0 * math.pi)
     return y
+
+
+@_njit
+def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, offs, U, inflow_ratio, max_angle, max_rate):
+    """Many output intervals in one call (`Pipeline.advance_many`): interval j takes ns[j] RK4 steps
+    of dts[j] over the input rows U[offs[j]:offs[j + 1]] (as `integrate`), then the state check and
+    reset of `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate), then `evaluate` with loads at
+    the interval's last row. Returns the states (B, m), outputs (B, NO), pitch (B, 2, N), codes (B,)."""
+    B = dts.size
+    m = y.size
+    N = icfg[1]
+    Y = np.empty((B, m))
+    OUT = np.zeros((B, NO))
+    PITCH = np.empty((B, 2, N))
+    codes = np.zeros(B, np.int64)
+    dy = np.empty(m)
+    for b in range(B):
+        y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b], U[offs[b]:offs[b + 1]])
+        code = 0
+        for i in range(m):
+            if not math.isfinite(y[i]):
+                code = 1
+        if code == 0:
+            for i in range(2 * N):
+                if abs(y[i]) > max_angle:
+                    code = 2
+        if code == 0:
+            for i in range(2 * N, 4 * N):
+                if abs(y[i]) > max_rate:
+                    code = 3
+        if code != 0:
+            az = y[4 * N] if math.isfinite(y[4 * N]) else 0.0
+            y = np.zeros(m)
+            y[4 * N] = az
+            y[4 * N + 1] = inflow_ratio
+        codes[b] = code
+        Y[b] = y
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], True)
+    return Y, OUT, PITCH, codes
