@@ -360,16 +360,7 @@ def _fast_controls(raw):
 
 
 def _feed(pipeline, kind: str, t: int, payload: tuple, summary: Summary) -> None:
-    if kind == "odom":
-        ok = pipeline.add_odometry(t, *payload)
-    elif kind == "imu":
-        ok = pipeline.add_imu(t, *payload)
-    elif kind == "accel":
-        ok = pipeline.add_accel(t, *payload)
-    else:
-        before = pipeline.health.dropped["controls"]
-        pipeline.add_controls(t, *payload)
-        ok = pipeline.health.dropped["controls"] == before
+    ok, _ = pipeline.add(kind, t, payload)
     if not ok:
         summary.skipped[kind] += 1
 

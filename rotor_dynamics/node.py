@@ -332,22 +332,13 @@ class RotorDynamicsNode(Node):
         while self._inbox:
             kind, t_ns, payload = self._inbox.popleft()
             try:
-                if kind == "odom":
-                    ok = pl.add_odometry(t_ns, *payload)
-                elif kind == "imu":
-                    ok = pl.add_imu(t_ns, *payload)
-                elif kind == "accel":
-                    ok = pl.add_accel(t_ns, *payload)
-                else:
-                    before = pl.health.dropped["controls"]
-                    unknown = pl.add_controls(t_ns, *payload)
-                    ok = pl.health.dropped["controls"] == before
-                    for name in unknown:
-                        if name not in self._warned_joints:
-                            self._warned_joints.add(name)
-                            self.get_logger().warning(f"controls: unknown joint '{name}' ignored "
-                                                      "(known: collective, lateral_cyclic, "
-                                                      "longitudinal_cyclic, rotor)")
+                ok, unknown = pl.add(kind, t_ns, payload)
+                for name in unknown:
+                    if name not in self._warned_joints:
+                        self._warned_joints.add(name)
+                        self.get_logger().warning(f"controls: unknown joint '{name}' ignored "
+                                                  "(known: collective, lateral_cyclic, "
+                                                  "longitudinal_cyclic, rotor)")
                 if not ok:
                     self.get_logger().warning(
                         f"{kind}: message dropped (NaN/Inf or inconsistent fields); "

@@ -288,7 +288,24 @@ class Pipeline:
         self.imu_position = np.asarray(p["imu_position"], float)
         if restart or old is None:
             self.y = self.rotor.initial_state()
+            self._settle = True   # the next advance starts the blades at their equilibrium
         # otherwise the state vector keeps its meaning and shape: keep it
+
+    @property
+    def y(self) -> np.ndarray:
+        """The rotor state vector (layout in `core.rotor`). Assigning it (e.g. a trimmed state)
+        replaces the equilibrium start."""
+        return self._y
+
+    @y.setter
+    def y(self, value: np.ndarray) -> None:
+        self._y = value
+        self._settle = False
+
+    def _equilibrium(self, u_row: np.ndarray, azimuth: float) -> np.ndarray:
+        """Blades at rest in the rotor frame at their equilibrium for these inputs (coning, mean
+        lag, inflow; `Rotor.equilibrium_state`) — the clean start and the reset state."""
+        return self.rotor.equilibrium_state(Rotor.inputs_from_vector(u_row), azimuth=azimuth)
 
     def set_parameters(self, changes: Mapping[str, Any]) -> None:
         """Validate and apply; raises ParameterError (nothing changed) on a bad value."""
@@ -356,6 +373,20 @@ class Pipeline:
             self.rotor_speed.add(t_ns, np.array([float(omega)]))
         self.health.unknown_joints.update(unknown)
         return unknown
+
+    def add(self, kind: str, t_ns: int, payload: tuple) -> tuple[bool, list[str]]:
+        """Feed one message by kind ('odom', 'imu', 'accel', 'controls') with the fields of the
+        matching add_* method; returns (accepted, unknown joint names). Node and evaluator both
+        feed the pipeline through here."""
+        if kind == "odom":
+            return self.add_odometry(t_ns, *payload), []
+        if kind == "imu":
+            return self.add_imu(t_ns, *payload), []
+        if kind == "accel":
+            return self.add_accel(t_ns, *payload), []
+        before = self.health.dropped["controls"]
+        unknown = self.add_controls(t_ns, *payload)
+        return self.health.dropped["controls"] == before, unknown
 
     def add_many(self, kind: str, stamps: np.ndarray, *fields: np.ndarray) -> int:
         """`add_odometry` / `add_imu` / `add_accel` for many samples at once (kind "odom", "imu",
@@ -519,6 +550,8 @@ class Pipeline:
             self.t_ns = t_ns
         rotor = self.rotor
         t0 = self.t_ns
+        if self._settle:
+            self.y = self._equilibrium(self.input_table(np.array([t0]), t_ns)[0], float(self.y[4 * rotor.N]))
         if t_ns > t0:
             om = self.rotor_speed.sample(np.array([t0]), t_ns)   # the U_OM column of input_table
             om0 = om[0][0, 0] if om is not None else self.params["rotor_speed"]
@@ -528,7 +561,7 @@ class Pipeline:
             times = t0 + np.arange(2 * n + 1) * (0.5 * dt * NS)
             times[-1] = t_ns
             U = self.input_table(times, t_ns)
-            self.y = self._checked(rotor.integrate(self.y, dt, n, U))
+            self.y = self._checked(rotor.integrate(self.y, dt, n, U), U[-1])
             self.health.steps += n
             u_row = U[-1]
         else:
@@ -548,7 +581,7 @@ class Pipeline:
         """
         ts = [int(t) for t in times_ns]
         rotor = self.rotor
-        fast = (rotor.use_kernel and bool(ts) and self.t_ns is not None
+        fast = (rotor.use_kernel and bool(ts) and self.t_ns is not None and not self._settle
                 and all(b > a for a, b in zip([self.t_ns] + ts[:-1], ts))
                 and all(b - a <= MAX_CATCHUP_NS for a, b in zip([self.t_ns] + ts[:-1], ts)))
         if not fast:
@@ -573,29 +606,34 @@ class Pipeline:
         Y, OUT, PITCH, codes = kernel.integrate_block(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
                                                       np.ascontiguousarray(self.y, float), dt, n, offs, U,
                                                       float(self.params["inflow_ratio"]), MAX_ANGLE, MAX_RATE)
+        bad = np.flatnonzero(codes > 0)
+        if bad.size:
+            # A reset inside the block: keep the intervals before it and redo the rest one by
+            # one, so that the reset state is `advance`'s (the equilibrium at that instant).
+            k = int(bad[0])
+            self.health.steps += int(n[:k].sum())
+            head = OutputBlock.from_arrays(self, t_end[:k], Y[:k], OUT[:k], PITCH[:k], U[offs[1:k + 1] - 1])
+            if k:
+                self.y, self.t_ns = Y[k - 1].copy(), ts[k - 1]
+            outs = [head.output(j) for j in range(k)] + [self.advance(t) for t in ts[k:]]
+            return OutputBlock.of(self, outs)
         self.health.steps += int(n.sum())
-        for c in codes[codes > 0]:
-            self.health.resets += 1
-            self.health.last_error = _RESET_REASONS[int(c)] + ": blades reset to equilibrium"
-        self.y = Y[-1].copy()
-        self.t_ns = ts[-1]
         return OutputBlock.from_arrays(self, t_end, Y, OUT, PITCH, U[offs[1:] - 1])
 
-    def _checked(self, y: np.ndarray) -> np.ndarray:
+    def _checked(self, y: np.ndarray, u_row: np.ndarray) -> np.ndarray:
+        """y, or the equilibrium at u_row if y is not finite or not physical (an ERROR)."""
         N = self.rotor.N
-        bad = None
         if not np.all(np.isfinite(y)):
-            bad = "non-finite rotor state"
+            code = 1
         elif np.max(np.abs(y[:2 * N])) > MAX_ANGLE:
-            bad = f"flap or lag angle beyond {math.degrees(MAX_ANGLE):.0f} deg"
+            code = 2
         elif np.max(np.abs(y[2 * N:4 * N])) > MAX_RATE:
-            bad = f"flap or lag rate beyond {MAX_RATE:g} rad/s"
-        if bad is None:
+            code = 3
+        else:
             return y
         self.health.resets += 1  # (kernel.integrate_block makes the same checks: _RESET_REASONS)
-        self.health.last_error = bad + ": blades reset to equilibrium"
-        fresh = self.rotor.initial_state(azimuth=float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0)
-        return fresh
+        self.health.last_error = _RESET_REASONS[code] + ": blades reset to equilibrium"
+        return self._equilibrium(u_row, float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0)
 
     def _output(self, t_ns: int, u_row: np.ndarray) -> Output:
         rotor, F = self.rotor, self.frame

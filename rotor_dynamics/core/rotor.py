@@ -198,45 +198,64 @@ class Rotor:
         y[4 * self.N + 1] = self.params["inflow_ratio"]
         return y
 
-    def equilibrium_state(self, u: "RotorInputs", azimuth: float = 0.0, iterations: int = 20) -> np.ndarray:
+    def equilibrium_state(self, u: "RotorInputs", azimuth: float = 0.0, settle_revs: float = 3.0,
+                          iterations: int = 30) -> np.ndarray:
         """The blades' steady (rotor-fixed) equilibrium for inputs u, all blades alike.
 
         Newton on (β, ζ, λ0) with β̇ = ζ̇ = 0 so that the blade-averaged β̈, ζ̈ and λ̇0 vanish. In
         hover with the shaft vertical this is the exact periodic solution (coning, mean lag,
         momentum inflow); otherwise it removes the mean part of the start-up transient, which the
-        lightly damped lag mode would otherwise ring out over many seconds. Falls back to
-        `initial_state` if the iteration does not converge.
+        lightly damped lag mode would otherwise ring out over many seconds. The start point is a
+        few revolutions of integration from rest (flap and inflow settle within them), so Newton
+        polishes the physical root rather than wandering to a stalled one; steps are limited and
+        backtracked on the scaled residual. Falls back to `initial_state` if it does not converge.
         """
         N = self.N
         y0 = self.initial_state(azimuth)
+        Om = abs(u.rotor_speed)
         model = self.params["inflow_model"] if self.params["air_density"] > 0.0 else "prescribed"
         free = [0, 1, 2] if model != "prescribed" else [0, 1]
+        scale = np.array([1.0 / max(Om, 1.0) ** 2, 1.0 / max(Om, 1.0) ** 2, 1.0 / max(Om, 1.0)])[free]
 
         def residual(x):
             y = y0.copy()
             y[:N], y[N:2 * N] = x[0], x[1]
             y[4 * N + 1] = x[2]
             dy = self.derivatives(y, u)
-            return np.array([dy[2 * N:3 * N].mean(), dy[3 * N:4 * N].mean(), dy[4 * N + 1]])[free]
+            return scale * np.array([dy[2 * N:3 * N].mean(), dy[3 * N:4 * N].mean(), dy[4 * N + 1]])[free]
 
-        x = np.array([0.0, 0.0, y0[4 * N + 1]])
+        y = y0
+        if Om > 0.0 and settle_revs > 0.0:
+            dt = self.time_step(Om)
+            n = max(1, int(round(settle_revs * 2.0 * math.pi / (Om * dt))))
+            y = self.integrate(y0, dt, n, np.tile(self.input_vector(u), (2 * n + 1, 1)))
+            if not np.all(np.isfinite(y)):
+                return y0
+        x = np.array([y[:N].mean(), y[N:2 * N].mean(), y[4 * N + 1]])
+        r = residual(x)
         for _ in range(iterations):
-            r = residual(x)
             J = np.empty((len(free), len(free)))
             for j, k in enumerate(free):
-                h = 1e-6
                 xp = x.copy()
-                xp[k] += h
-                J[:, j] = (residual(xp) - r) / h
+                xp[k] += 1e-7
+                J[:, j] = (residual(xp) - r) / 1e-7
             try:
                 dx = np.linalg.solve(J, -r)
             except np.linalg.LinAlgError:
+                return y0
+            dx *= min(1.0, 0.05 / max(np.max(np.abs(dx)), 1e-300))   # at most 0.05 rad per step
+            step = 1.0
+            while step > 1e-3:
+                xt = x.copy()
+                xt[free] += step * dx
+                rt = residual(xt)
+                if np.linalg.norm(rt) < np.linalg.norm(r):
+                    break
+                step *= 0.5
+            x, r = xt, rt
+            if np.max(np.abs(step * dx)) < 1e-13:
                 break
-            dx = np.clip(dx, -0.2, 0.2)
-            x[free] += dx
-            if np.max(np.abs(dx)) < 1e-12:
-                break
-        if not (np.all(np.isfinite(x)) and np.max(np.abs(x[:2])) < 0.5 and np.max(np.abs(residual(x))) < 1e-6 * max(1.0, u.rotor_speed ** 2)):
+        if not (np.all(np.isfinite(x)) and np.max(np.abs(r)) < 1e-9):
             return y0
         y = y0.copy()
         y[:N], y[N:2 * N] = x[0], x[1]

@@ -1,0 +1,91 @@
+"""The shared input-to-step pipeline: block mode equals one-by-one mode, clean start, resets."""
+import math
+
+import numpy as np
+import pytest
+
+from rotor_dynamics.core import kernel
+from rotor_dynamics.pipeline import NS, Pipeline, grid_time
+
+NAMES = ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
+G = 9.80665
+
+
+def _feed(pl, t, k):
+    """A gentle manoeuvre: collective and cyclic steps, a roll rate, forward speed."""
+    s = t / NS
+    coll = 0.32 + 0.02 * math.sin(2 * s)
+    pl.add_odometry(t, (0.0, 0.0, 0.0, 1.0), (20.0 + s, 0.0, 0.0), (0.1 * math.sin(3 * s), 0.02, 0.0))
+    pl.add_imu(t, (0.1 * math.sin(3 * s), 0.02, 0.0), (0.3, 0.0, G))
+    if k % 4 == 0:
+        pl.add_controls(t, NAMES, [coll, 0.01, 0.03 * s, 0.0], [0.0, 0.0, 0.0, 27.0])
+
+
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="block mode needs the compiled kernel")
+def test_advance_many_equals_advance_one_by_one():
+    """advance_many (inputs fed ahead, one compiled call) gives what advance gives when only the
+    samples stamped <= t have been fed: the same operations, so equal to round-off (1e-12)."""
+    params = {"num_elements": 8, "inflow_model": "pitt_peters"}
+    rate = 50.0
+    a, b = Pipeline(params), Pipeline(params)
+    b.hold_inputs()
+    ts = [grid_time(k, rate) for k in range(1, 101)]
+    samples = [(k * NS // 200, k) for k in range(0, 401)]
+    # a: causal feeding; b: first instant alone, then everything ahead and one block call
+    out_a = []
+    i = 0
+    for t in ts:
+        while i < len(samples) and samples[i][0] <= t:
+            _feed(a, *samples[i])
+            i += 1
+        out_a.append(a.advance(t))
+    for s in samples:
+        if s[0] <= ts[0]:
+            _feed(b, *s)
+    first = b.advance(ts[0])
+    for s in samples:
+        if s[0] > ts[0]:
+            _feed(b, *s)
+    block = b.advance_many(ts[1:])
+    out_b = [first] + [block.output(j) for j in range(len(block))]
+    for x, y in zip(out_a, out_b):
+        assert x.stamp_ns == y.stamp_ns
+        for f in ("force", "moment", "positions", "velocities", "inflow"):
+            u, v = getattr(x, f), getattr(y, f)
+            assert np.allclose(u, v, rtol=1e-12, atol=1e-12 * (np.max(np.abs(u)) + 1e-30)), f
+
+
+def test_fresh_pipeline_starts_at_equilibrium():
+    """Hover with constant inputs: starting at Rotor.equilibrium_state, coning and mean lag stay
+    put from the first output on (a start from β = ζ = 0 rings the lightly damped lag mode for
+    seconds: several degrees). Bound: 1e-4 rad, far below that ringing, above the 1P ripple of
+    the 3° shaft tilt in the default parameters' hub-body axes (gravity is not along the shaft)."""
+    pl = Pipeline({"num_elements": 8, "lag_damper": 0.0})
+    outs = []
+    for k in range(0, 101):   # inputs at 100 Hz, fed causally, outputs at 50 Hz
+        for t in (grid_time(2 * k, 100.0), grid_time(2 * k + 1, 100.0)):
+            pl.add_odometry(t, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            pl.add_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, G))
+            pl.add_controls(t, NAMES, [0.32, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 27.0])
+        outs.append(pl.advance(grid_time(k, 50.0)))
+    N = pl.rotor.N
+    lag = np.array([o.positions[1:3 * N:3].mean() for o in outs])
+    coning = np.array([o.coning for o in outs])
+    assert coning[0] > 0.01 and lag[0] > 0.0
+    assert np.max(np.abs(coning - coning[0])) < 1e-4
+    assert np.max(np.abs(lag - lag[0])) < 1e-4
+
+
+def test_reset_goes_to_equilibrium_and_is_reported():
+    """A state driven non-finite is replaced by the equilibrium at that instant, and reported."""
+    pl = Pipeline({"num_elements": 8})
+    for k in range(0, 24):
+        t = k * NS // 100
+        pl.add_odometry(t, (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        pl.add_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, G))
+        pl.add_controls(t, NAMES, [0.32, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 27.0])
+    good = pl.advance(grid_time(10, 50.0))
+    pl.y = np.full_like(pl.y, np.nan)
+    out = pl.advance(grid_time(11, 50.0))
+    assert pl.health.resets == 1 and "non-finite" in pl.health.last_error
+    assert np.all(np.isfinite(out.positions)) and abs(out.coning - good.coning) < 1e-3
