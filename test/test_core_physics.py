@@ -265,22 +265,23 @@ def _integrate(rotor, u, y, azimuth_step, T):
 def test_rk4_fourth_order_convergence(aero):
     """Error at t = 1 rev vs a Δψ = 0.5° reference; halving Δψ from 8° → 4° → 2° divides it by 16.
 
-    Steps in the asymptotic range: measured ratios 16.4 and 16.3 (vacuum), 16.5 and 16.2 (aero);
-    16° is not yet asymptotic (ratio 25 with aerodynamics). The aero case keeps μ = 0.11 (no
-    reverse flow outboard of the cut-out) and angles of attack below the 12° stall of the built-in
-    airfoil: its logistic stall blend is only 2° wide, and a blade crossing it makes the error
-    pre-asymptotic at these steps (measured at μ = 0.18, θ0 = 0.15, β̇0 = 5 rad/s: ratio 2.3 from
-    8° to 4°, 20.7 from 4° to 2°). The reference's own error is
+    Steps in the asymptotic range: measured ratios 16.4 and 16.3 (vacuum), 17.3 and 16.1 (aero). 16° is not yet
+    asymptotic. The aero case keeps μ = 0.11 (no reverse flow outboard of the cut-out) and every
+    element's angle of attack inside the exactly linear range of the built-in airfoil (|α| ≤ 12°;
+    measured −9.7° … 8.5° over the revolution, with a 2.5 m cut-out and θ0 = 0.25): the stall
+    transition is only C² (quintic smoothstep over 4°), and an element crossing it adds a local
+    error of order h⁴ at the crossing step, which keeps ratios pre-asymptotic at these steps
+    (measured 17.3 and 11.7 with the default cut-out, θ0 = 0.12, β̇0 = 1 rad/s). The reference's own error is
     (0.5/2)^4 = 1/256 of the 2° error, which moves a ratio by < 0.5 %, so 16 ± 20 % (the brief's
     band) is dominated by the next term of the error expansion, not by the reference.
     """
     n = 4
     if aero:  # default rotor (L-F-P, uniform inflow), forward flight, cyclic, gravity
-        rotor = Rotor(dict(num_blades=n))
+        rotor = Rotor(dict(num_blades=n, root_cutout=2.5))
         u = RotorInputs(motion=Motion(velocity=np.array([20.0, 0.0, 0.0]), omega=np.array([0.05, -0.03, 0.0]),
                                       gravity=np.array([0.0, 0.0, 9.80665])), rotor_speed=OMEGA,
-                        collective=0.12, lateral_cyclic=0.02, longitudinal_cyclic=-0.04)
-        amp, rate = (0.05, 0.1), 1.0
+                        collective=0.25, lateral_cyclic=0.02, longitudinal_cyclic=-0.04)
+        amp, rate = (0.05, 0.1), 0.3
     else:  # F-P-L in vacuum with springs, damper, Δe and collective: nonlinear, large amplitude
         rotor = vacuum_rotor("FPL", n, hinge_separation=0.3, lag_damper=3000.0, lag_spring=2e4)
         u = steady_inputs(0.15, 9.80665)

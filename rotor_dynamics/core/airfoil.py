@@ -2,11 +2,16 @@
 
 Two models behind one call signature `coefficients(alpha, mach) -> (cl, cd)`:
 
-* `BuiltinAirfoil`: c_l = a α and c_d = d0 + d1 α + d2 α² in attached flow (|α| below the
-  stall angle), the same with reversed sign conventions around α = ±π (reverse flow, the trailing
-  edge leading), blended smoothly (logistic weights, width 2°) into flat-plate coefficients
-  c_l = sin 2α, c_d = d0 + 2 sin²α outside. Mach-independent: `lift_curve_slope` is the effective
-  slope, as in the classical closed forms. Bounded for every input, never NaN for finite input.
+* `BuiltinAirfoil`: exactly c_l = a α and c_d = d0 + d1 α + d2 α² in attached flow, |α| ≤ 12°
+  (so c_l,max = 12° · a, 1.2 for a = 5.73); the same with half the slope around α = ±π within 8°
+  (reverse flow, the trailing edge leading); flat-plate coefficients c_l = sin 2α,
+  c_d = d0 + 2 sin²α beyond. Across the 4° after each limit the weights go from one to the other
+  with the quintic smoothstep S(t) = t³(10 − 15t + 6t²): coefficients with two continuous
+  derivatives (a blade element crossing stall costs RK4 a local error of order h⁴ once per
+  crossing, so the integrator keeps its 4th order) and nothing of the blend below the stall
+  angle (the closed-form checks see the pure linear model). A C∞ bump was tried: its large
+  higher derivatives keep RK4 pre-asymptotic at practical steps. Mach-independent: `lift_curve_slope` is the effective slope, as in
+  the classical closed forms. Bounded for every input, never NaN for finite input.
 * `TableAirfoil`: a CSV of alpha_deg, [mach,] cl, cd (further columns ignored), bilinear in
   (α, M), clamped in Mach at the table ends, periodic in α.
 """
@@ -18,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-STALL_ANGLE = math.radians(12.0)   # attached-flow limit of the built-in model
+STALL_ANGLE = math.radians(12.0)   # attached flow, |α| ≤ this: exactly linear
 REVERSE_STALL_ANGLE = math.radians(8.0)
-BLEND_WIDTH = math.radians(2.0)
+BLEND_WIDTH = math.radians(4.0)    # stall transition to flat plate over this much α
 
 
 def wrap(alpha: np.ndarray) -> np.ndarray:
@@ -29,8 +34,9 @@ def wrap(alpha: np.ndarray) -> np.ndarray:
 
 
 def _attached_weight(x: np.ndarray, limit: float) -> np.ndarray:
-    z = np.clip((np.abs(x) - limit) / (0.5 * BLEND_WIDTH), -50.0, 50.0)
-    return 1.0 / (1.0 + np.exp(z))
+    """1 up to `limit`, 0 beyond limit + BLEND_WIDTH, 1 − S(t) between (C²)."""
+    t = np.clip((np.abs(x) - limit) / BLEND_WIDTH, 0.0, 1.0)
+    return 1.0 - t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
 class BuiltinAirfoil:

@@ -91,18 +91,15 @@ def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-W_SATURATED = 1.0 / (1.0 + math.exp(50.0))
-
-
 @_njit
 def _weight(x, limit, width):
-    """airfoil._attached_weight: 1/(1 + e^z), z = (|x| − limit)/(width/2) clipped to ±50."""
-    z = (abs(x) - limit) / (0.5 * width)
-    if z >= 50.0:
-        return W_SATURATED
-    if z <= -50.0:
-        return 1.0  # 1/(1 + e^-50) rounds to 1
-    return 1.0 / (1.0 + math.exp(z))
+    """airfoil._attached_weight: 1 up to limit, quintic smoothstep down to 0 over `width`."""
+    t = (abs(x) - limit) / width
+    if t <= 0.0:
+        return 1.0
+    if t >= 1.0:
+        return 0.0
+    return 1.0 - t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
 @_njit
