@@ -867,18 +867,21 @@ def test_airfoil_finite_bounded_periodic(name, af):
 
 
 def test_builtin_slope_equals_lift_curve_slope():
-    """Near α = 0 the stall blend weight is 1 − 1/(1+e^{12}) = 1 − 6e-6, so the slope is a to 1e-5."""
+    """Below the 12° stall angle the built-in model is exactly linear: slope a to round-off."""
     af = BuiltinAirfoil(5.73, [0.008, 0.0, 0.4])
     h = 1e-4
     cl, cd = af.coefficients(np.array([-h, 0.0, h]), np.zeros(3))
     slope = (cl[2] - cl[0]) / (2 * h)
-    check_close("airfoil builtin", "dc_l/dα at 0", slope, 5.73, 1e-4 * 5.73, "stall blend weight 6e-6")
+    check_close("airfoil builtin", "dc_l/dα at 0", slope, 5.73, 1e-9 * 5.73, "exactly linear below stall")
     assert abs(cl[1]) < 1e-12 and abs(cd[1] - 0.008) < 1e-4
-    # attached flow: c_l = a α and c_d = d0 + d2 α² at a few degrees
-    # (the 2°-wide logistic stall blend already takes 1/(1 + e^{(12°−|α|)/1°}) off: 1e-3 at 5°)
-    al = np.radians([2.0, 4.0, -4.0])
-    cl, cd = af.coefficients(al, np.zeros(3))
-    assert np.allclose(cl, 5.73 * al, rtol=1e-3) and np.allclose(cd, 0.008 + 0.4 * al**2, rtol=1e-3)
+    # attached flow, up to the stall angle: exactly c_l = a α and c_d = d0 + d2 α²
+    al = np.radians([2.0, 4.0, -4.0, 8.0, -11.9, 12.0])
+    cl, cd = af.coefficients(al, np.zeros(al.size))
+    assert np.allclose(cl, 5.73 * al, rtol=1e-12) and np.allclose(cd, 0.008 + 0.4 * al**2, rtol=1e-12)
+    # and it stalls: past 12° + 4° only the flat plate remains, c_l = sin 2α
+    al = np.radians([16.5, 40.0, -70.0])
+    cl, _ = af.coefficients(al, np.zeros(al.size))
+    assert np.allclose(cl, np.sin(2 * al), rtol=1e-12)
 
 
 def test_table_reproduces_its_points():
