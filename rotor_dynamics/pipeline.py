@@ -618,6 +618,8 @@ class Pipeline:
             outs = [head.output(j) for j in range(k)] + [self.advance(t) for t in ts[k:]]
             return OutputBlock.of(self, outs)
         self.health.steps += int(n.sum())
+        self.y = Y[-1].copy()
+        self.t_ns = ts[-1]
         return OutputBlock.from_arrays(self, t_end, Y, OUT, PITCH, U[offs[1:] - 1])
 
     def _checked(self, y: np.ndarray, u_row: np.ndarray) -> np.ndarray:

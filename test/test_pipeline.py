@@ -46,8 +46,11 @@ def test_advance_many_equals_advance_one_by_one():
     for s in samples:
         if s[0] > ts[0]:
             _feed(b, *s)
-    block = b.advance_many(ts[1:])
-    out_b = [first] + [block.output(j) for j in range(len(block))]
+    out_b = [first]
+    for lo in range(1, len(ts), 33):   # several blocks: the state carries over between them
+        block = b.advance_many(ts[lo:lo + 33])
+        out_b += [block.output(j) for j in range(len(block))]
+    assert b.health.time_jumps == 0 and b.t_ns == ts[-1]
     for x, y in zip(out_a, out_b):
         assert x.stamp_ns == y.stamp_ns
         for f in ("force", "moment", "positions", "velocities", "inflow"):
