@@ -97,8 +97,11 @@ def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
     """Move a specific force measured at r_imu (rigid body) to the c.g.: f − ω̇×r − ω×(ω×r).
 
     Works row-wise on (K, 3) arrays as well as on single vectors."""
+    f = np.asarray(f_imu, float)
+    if not np.any(r_imu):   # IMU at the c.g.: nothing to move (and exactly f)
+        return f
     r = np.broadcast_to(np.asarray(r_imu, float), np.shape(f_imu))
-    return np.asarray(f_imu, float) - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
+    return f - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
 
 
 def wrap_azimuth(psi: float) -> float:

@@ -27,6 +27,7 @@ an exact fraction) with `grid_index(t, rate)` the last k whose t_k <= t.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from fractions import Fraction
 from dataclasses import dataclass, field
@@ -115,14 +116,18 @@ class Signal:
         Linear between samples; before the first sample its value; after the last one the last
         value, with the slope of the last interval (zero with a single sample).
         """
-        n = int(np.searchsorted(self.stamps, limit_ns, side="right"))
+        n = bisect.bisect_right(self.stamps, limit_ns)
         if n == 0:
             return None
         lo = max(0, n - self.maxlen)   # 0 unless more than maxlen samples are held
+        times = np.asarray(times_ns, float)
+        # Only the samples from the one at or before the earliest time on are used (and at least
+        # the last two, for the held slope): the same numbers from a much smaller array.
+        first = bisect.bisect_right(self.stamps, float(times.min())) - 1 if times.size else lo
+        lo = max(lo, min(first, n - 2))
         t = np.asarray(self.stamps[lo:n], float)
         v = np.asarray(self.values[lo:n], float)
         n -= lo
-        times = np.asarray(times_ns, float)
         if n == 1:
             return np.repeat(v, times.size, 0), np.zeros((times.size, v.shape[1]))
         i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, n - 2)
@@ -258,7 +263,11 @@ def _joint_names(N: int) -> list[str]:
 
 
 def _finite(*arrays) -> bool:
-    return all(np.all(np.isfinite(np.asarray(a, float))) for a in arrays)
+    """Every element of every (short) sequence is a finite number."""
+    try:
+        return all(math.isfinite(x) for a in arrays for x in a)
+    except TypeError:  # nested or non-numeric: the general path
+        return all(np.all(np.isfinite(np.asarray(a, float))) for a in arrays)
 
 
 class Pipeline:
