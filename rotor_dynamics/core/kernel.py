@@ -87,6 +87,17 @@ def _rotate(X, Y, Z, k, ang):
 
 
 @_njit
+def _revolute(X, Y, Z, wb, wdb, a, k, qd, ang):
+    """A hinge of the chain (kinematics.chain, 'R' step) with no imposed acceleration: the axis a
+    turns with its parent, so ω̇ gains ω × (q̇ a); then the frame turns by ang about its axis k."""
+    rate = _scale(qd, a)
+    wdb = _add(wdb, _cross(wb, rate))
+    wb = _add(wb, rate)
+    X, Y, Z = _rotate(X, Y, Z, k, ang)
+    return X, Y, Z, wb, wdb
+
+
+@_njit
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -241,10 +252,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             r1 = bd
             ang1 = -beta
             k1 = 0
-        rate = _scale(r1, a1)
-        wdb = _add(wdb, _cross(wb, rate))
-        wb = _add(wb, rate)
-        X, Y, Z = _rotate(X, Y, Z, k1, ang1)
+        X, Y, Z, wb, wdb = _revolute(X, Y, Z, wb, wdb, a1, k1, r1, ang1)
         o1 = o
         # Δe segment body
         in_o, in_v, in_acc, in_u, in_w, in_wd = o, v, acc, Y, wb, wdb
@@ -273,10 +281,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             r2 = zd
             ang2 = zeta
             k2 = 2
-        rate = _scale(r2, a2)
-        wdb = _add(wdb, _cross(wb, rate))
-        wb = _add(wb, rate)
-        X, Y, Z = _rotate(X, Y, Z, k2, ang2)
+        X, Y, Z, wb, wdb = _revolute(X, Y, Z, wb, wdb, a2, k2, r2, ang2)
         u_ = Y
         # Jacobians of the outboard body, ∂r/∂q = J0 + ρ J1
         J0_1 = _cross(a1, _sub(o, o1))
