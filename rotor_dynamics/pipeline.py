@@ -324,28 +324,30 @@ class Pipeline:
         self.params = new
 
     # -- inputs (return False when refused) ------------------------------------------------
-    def add_odometry(self, t_ns: int, orientation, linear, angular) -> bool:
-        if not _finite(orientation, linear, angular) or np.linalg.norm(orientation) < 1e-9:
-            self.health.dropped["odom"] += 1
+    def _admit(self, kind: str, t_ns: int, ok: bool) -> bool:
+        """Count a refused sample; for an accepted one, restart the time base if it rewinds."""
+        if not ok:
+            self.health.dropped[kind] += 1
             return False
         self._maybe_rewind(t_ns)
+        return True
+
+    def add_odometry(self, t_ns: int, orientation, linear, angular) -> bool:
+        if not self._admit("odom", t_ns, _finite(orientation, linear, angular) and np.linalg.norm(orientation) >= 1e-9):
+            return False
         self.odom_pose.add(t_ns, np.asarray(orientation, float))
         self.odom_twist.add(t_ns, np.concatenate([linear, angular]).astype(float))
         return True
 
     def add_imu(self, t_ns: int, angular, linear_acceleration) -> bool:
-        if not _finite(angular, linear_acceleration):
-            self.health.dropped["imu"] += 1
+        if not self._admit("imu", t_ns, _finite(angular, linear_acceleration)):
             return False
-        self._maybe_rewind(t_ns)
         self.imu.add(t_ns, np.concatenate([linear_acceleration, angular]).astype(float))
         return True
 
     def add_accel(self, t_ns: int, linear, angular) -> bool:
-        if not _finite(linear, angular):
-            self.health.dropped["accel"] += 1
+        if not self._admit("accel", t_ns, _finite(linear, angular)):
             return False
-        self._maybe_rewind(t_ns)
         self.accel.add(t_ns, np.concatenate([linear, angular]).astype(float))
         return True
 
@@ -647,26 +649,18 @@ class Pipeline:
         return self._equilibrium(u_row, float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0)
 
     def _output(self, t_ns: int, u_row: np.ndarray) -> Output:
-        rotor, F = self.rotor, self.frame
+        """The output at t_ns: loads from the kernel (or the numpy path), laid out as one row of
+        `OutputBlock.from_arrays`, so single and block outputs are built by the same code."""
+        rotor = self.rotor
         if rotor.use_kernel:
             _, out, pitch = rotor.fast_evaluate(self.y, u_row)
-            force, moment = out[kernel.O_F:kernel.O_F + 3], out[kernel.O_M:kernel.O_M + 3]
-            theta, theta_d = pitch[0], pitch[1]
         else:
             u = Rotor.inputs_from_vector(u_row)
             ev = rotor.evaluate(self.y, u)
             loads = rotor.hub_loads(self.y, u, ev)
-            force, moment, theta, theta_d = loads.force, loads.moment, ev.pitch, ev.pitch_rate
-        Om = float(u_row[kernel.U_OM])
-        beta, zeta, beta_d, zeta_d, psi, lam = rotor.split(self.y)
-        N = rotor.N
-        names = [f"blade_{k + 1}_{q}" for k in range(N) for q in ("flap", "lag", "pitch")] + ["rotor"]
-        pos = np.empty(3 * N + 1)
-        vel = np.empty(3 * N + 1)
-        pos[0:3 * N:3], pos[1:3 * N:3], pos[2:3 * N:3] = beta, zeta, theta
-        vel[0:3 * N:3], vel[1:3 * N:3], vel[2:3 * N:3] = beta_d, zeta_d, theta_d
-        pos[-1], vel[-1] = float(psi) % (2.0 * math.pi), Om
-        torque = float(moment[2])
-        return Output(stamp_ns=t_ns, force=F.force_out(force), moment=F.moment_out(moment),
-                      names=names, positions=pos, velocities=vel, thrust=float(-force[2]), torque=torque,
-                      power=torque * Om, inflow=lam.copy(), coning=float(np.mean(beta)))
+            out = np.zeros(kernel.NO)
+            out[kernel.O_F:kernel.O_F + 3], out[kernel.O_M:kernel.O_M + 3] = loads.force, loads.moment
+            pitch = np.stack([ev.pitch, ev.pitch_rate])
+        block = OutputBlock.from_arrays(self, np.array([t_ns], np.int64), self.y[None, :], out[None, :],
+                                        pitch[None, :, :], u_row[None, :])
+        return block.output(0)
