@@ -102,7 +102,3 @@ def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
         return f
     r = np.broadcast_to(np.asarray(r_imu, float), np.shape(f_imu))
     return f - np.cross(omega_dot, r) - np.cross(omega, np.cross(omega, r))
-
-
-def wrap_azimuth(psi: float) -> float:
-    return psi % (2.0 * math.pi)

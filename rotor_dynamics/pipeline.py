@@ -36,7 +36,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .core import kernel
-from .core.rotor import Rotor, RotorInputs
+from .core.rotor import Rotor
 from .core.schema import BY_NAME, validate
 from .frames import FLU_TO_FRD, HubFrame, specific_force_at_cg
 
@@ -536,10 +536,6 @@ class Pipeline:
         U[:, kernel.U_RATES + 1] = lat * rates[:, 1]
         U[:, kernel.U_RATES + 2] = rates[:, 2]
         return U
-
-    def inputs_at(self, t_ns: float, limit_ns: int) -> RotorInputs:
-        """The core's inputs at one instant (the same numbers as a row of `input_table`)."""
-        return Rotor.inputs_from_vector(self.input_table(np.array([t_ns]), limit_ns)[0])
 
     def input_ages(self, t_ns: int) -> dict[str, float | None]:
         out = {}

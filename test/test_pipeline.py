@@ -92,3 +92,26 @@ def test_reset_goes_to_equilibrium_and_is_reported():
     out = pl.advance(grid_time(11, 50.0))
     assert pl.health.resets == 1 and "non-finite" in pl.health.last_error
     assert np.all(np.isfinite(out.positions)) and abs(out.coning - good.coning) < 1e-3
+
+
+def test_gravity_from_the_odometry_quaternion_is_the_seeds_eq_42():
+    """No IMU, no accel, the aircraft at rest: the pipeline's a − g comes from the odometry
+    attitude (REP-103 quaternion, FLU) and must equal −g(A1, A2, A3) of eqs. 41-42 for the same
+    pitch θ_a (nose up) and roll φ_a (right wing down) with the shaft tilted i forward. Exact
+    rotations on both sides, so round-off (1e-12)."""
+    from rotor_dynamics.frames import gravity_components
+
+    i = 0.05
+    pl = Pipeline({"shaft_tilt_forward": i, "num_elements": 4})
+    theta_a, phi_a = 0.2, -0.3
+    # body FLU -> world ENU: R = Ry(−θ_a) Rx(φ_a) (nose-up pitch is negative about y-left)
+    qy = (0.0, math.sin(-theta_a / 2), 0.0, math.cos(-theta_a / 2))
+    qx = (math.sin(phi_a / 2), 0.0, 0.0, math.cos(phi_a / 2))
+    x1, y1, z1, w1 = qy
+    x2, y2, z2, w2 = qx
+    q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
+    pl.add_odometry(0, q, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    row = pl.input_table(np.array([0]), 0)[0]
+    a_minus_g = row[kernel.U_A:kernel.U_A + 3] - row[kernel.U_G:kernel.U_G + 3]
+    assert np.allclose(a_minus_g, -gravity_components(theta_a, phi_a, pl.params["gravity"], i), atol=1e-12)

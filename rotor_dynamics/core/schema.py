@@ -11,7 +11,7 @@ offset, a very stiff spring or a huge speed of sound are legal: they isolate eff
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 DEG = math.pi / 180.0
@@ -188,19 +188,6 @@ def validate(values: Mapping[str, Any], base: Mapping[str, Any] | None = None) -
         out[name] = BY_NAME[name].check(value)
     check_consistency(out)
     return out
-
-
-@dataclass
-class ParameterSet:
-    """A validated, complete parameter set (a thin wrapper so adapters share one object)."""
-
-    values: dict[str, Any] = field(default_factory=lambda: validate({}))
-
-    def updated(self, changes: Mapping[str, Any]) -> "ParameterSet":
-        return ParameterSet(validate(changes, self.values))
-
-    def __getitem__(self, k: str) -> Any:
-        return self.values[k]
 
 
 def _fmt_default(p: Param) -> str:
