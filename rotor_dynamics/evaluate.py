@@ -502,8 +502,9 @@ def _templates(frame_id: str, names: list[str], m: int):
     parts, pos = [b"\x00\x01\x00\x00", b"\x00" * 8], 12
     b_, pos = _cdr_string("", pos)
     parts.append(b_)
-    parts.append(_U32.pack(len(names)))
-    pos += 4
+    q = _align(pos, 4)   # the empty frame_id ends at 17: the name count is 4-aligned after it
+    parts.append(b"\x00" * (q - pos) + _U32.pack(len(names)))
+    pos = q + 4
     for nm in names:
         b_, pos = _cdr_string(nm, pos)
         parts.append(b_)

@@ -406,3 +406,27 @@ def test_evaluator_imports_no_rclpy(bags, tmp_path):
 def test_parse_set_yaml_values():
     assert ev.parse_set(["radius=8", "hub_position=[0, 0, 1.7]", "hinge_sequence=FPL", "imu_includes_gravity=false"]) == {
         "radius": 8, "hub_position": [0, 0, 1.7], "hinge_sequence": "FPL", "imu_includes_gravity": False}
+
+
+# -- the fast paths equal rosbags ----------------------------------------------------------------
+@pytest.mark.parametrize("frame_id", ["", "a", "ab", "abc", "rotor_hub"])
+@pytest.mark.parametrize("m", [1, 2, 13])
+def test_templated_output_equals_rosbags(frame_id, m):
+    """Every templated /hub_wrench and /blade_states message equals rosbags' serialization, for
+    frame ids and joint names of every alignment and odd numbers (the fast path is taken)."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(m)
+    B = 7
+    odd = [0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
+    pos, vel = rng.normal(size=(B, m)), rng.normal(size=(B, m))
+    pos.flat[:len(odd)], vel.flat[-len(odd):] = odd[:pos.size], odd[-vel.size:]
+    res = SimpleNamespace(stamps=np.array([0, 1, NS - 1, NS, T0, T0 + 1, (2**31 - 1) * NS + NS - 1], np.int64),
+                          force=rng.normal(size=(B, 3)), moment=rng.normal(size=(B, 3)) * 1e5,
+                          names=["j" * (k % 5) for k in range(m - 1)] + ["rotor"], positions=pos, velocities=vel)
+    fast = ev._serialize_all(res, frame_id, TS)
+    assert fast is not None
+    for i in range(B):
+        w, js = ev._messages(res, i, frame_id, TS)
+        assert fast[0][i] == bytes(TS.serialize_cdr(w, ev.WRENCH_TYPE))
+        assert fast[1][i] == bytes(TS.serialize_cdr(js, ev.STATES_TYPE))
