@@ -10,8 +10,16 @@ Without --csv it first runs the evaluator exactly as the demo does (rotor_dynami
     rotor-dynamics-eval BAG -o TMP/out --params config/uh60.yaml --csv TMP/out.csv --quiet
 
 and compares TMP/out.csv with the reference: same header, same number of rows, the stamp column
-equal as integers, and every other number with |a - b| <= rtol * max(|a|, |b|) (so 0 must equal 0).
-Prints the worst relative difference, the number of bit-identical values, and exits 1 on failure.
+equal as integers, and every other number with |a - b| <= rtol * s, where s is the scale of the
+quantity over the whole run: the largest |component| of the hub force for fx, fy, fz, of the hub
+moment for mx, my, mz, and the largest |value| of the column for every other column. A pointwise
+max(|a|, |b|) is no scale for a signal that crosses zero: the in-plane hub force of a 4-bladed
+rotor is a residual of ~1e5 N blade forces, 5e-11 N in hover, whose sign round-off decides.
+Prints the worst difference on that scale, the worst pointwise relative difference (for
+information), the number of bit-identical values, and exits 1 on failure.
+
+The reference is the CSV of the same command run before the change (save it aside before editing:
+`--csv` writes it).
 """
 from __future__ import annotations
 
@@ -30,6 +38,22 @@ def read(path: Path):
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     return rows[0], rows[1:]
+
+
+GROUPS = (("fx", "fy", "fz"), ("mx", "my", "mz"))
+
+
+def scales(header: list[str], rows: list[list[str]]) -> list[float]:
+    """Per column, the scale of its quantity over the run (see the module docstring)."""
+    peak = [max((abs(float(r[j])) for r in rows if not math.isnan(float(r[j]))), default=0.0)
+            for j in range(len(header))]
+    index = {name: j for j, name in enumerate(header)}
+    for group in GROUPS:
+        if all(g in index for g in group):
+            s = max(peak[index[g]] for g in group)
+            for g in group:
+                peak[index[g]] = s
+    return peak
 
 
 def main(argv=None) -> int:
@@ -54,7 +78,8 @@ def main(argv=None) -> int:
         problems.append(f"header differs: {h_ref} vs {h_new}")
     if len(ref) != len(got):
         problems.append(f"{len(ref)} reference rows, {len(got)} new rows")
-    worst, worst_at, identical, total = 0.0, None, 0, 0
+    scale = scales(h_ref, ref)
+    worst, worst_at, pointwise, identical, total = 0.0, None, 0.0, 0, 0
     for i, (a, b) in enumerate(zip(ref, got)):
         if int(a[0]) != int(b[0]):
             problems.append(f"row {i}: stamp {a[0]} vs {b[0]}")
@@ -65,14 +90,16 @@ def main(argv=None) -> int:
             if x == y or (math.isnan(x) and math.isnan(y)):
                 identical += a[j] == b[j]
                 continue
-            rel = abs(x - y) / max(abs(x), abs(y))
+            pointwise = max(pointwise, abs(x - y) / max(abs(x), abs(y)))
+            rel = abs(x - y) / scale[j] if scale[j] > 0 else math.inf
             if rel > worst:
                 worst, worst_at = rel, (i, h_ref[j], x, y)
     if worst > args.rtol:
         problems.append(f"worst relative difference {worst:.3g} > {args.rtol:g} at row {worst_at[0]} "
                         f"column {worst_at[1]}: {worst_at[2]!r} vs {worst_at[3]!r}")
     print(f"{len(got)} rows x {len(h_new) - 1} numbers: {identical} of {total} identical as text, "
-          f"worst relative difference {worst:.3g} (tolerance {args.rtol:g})")
+          f"worst difference / scale {worst:.3g} (tolerance {args.rtol:g}); "
+          f"worst pointwise relative difference {pointwise:.3g}")
     for p in problems:
         print("FAIL:", p)
     if not problems:

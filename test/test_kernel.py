@@ -69,3 +69,43 @@ def test_kernel_integration_matches_rk4_reference():
     for k in range(n):
         ref = rotor.step(ref, k * dt, dt, lambda t: u)
     assert np.allclose(fast, ref, rtol=1e-11, atol=1e-11)
+
+
+def test_atan_within_two_ulp_of_libm():
+    """kernel._atan (the vectorizable arctan) against numpy's (libm's) on a dense grid through both
+    reduction boundaries (0.66, tan 3π/8) and 600 decades: each is within an ulp of the true
+    value (Cephes' approximation error is 2.6e-18 relative, the reduction rounds once or twice),
+    so they differ by at most 2 ulp."""
+    x = np.concatenate([np.linspace(-5.0, 5.0, 400_001), np.geomspace(1e-300, 1e300, 20_001),
+                        -np.geomspace(1e-300, 1e300, 20_001), np.nextafter(0.66, [0.0, 1.0]),
+                        np.nextafter(2.41421356237309504880, [0.0, 5.0]), [0.0, np.inf, -np.inf]])
+    got = np.array([kernel._atan(v) for v in x[::97]] + [kernel._atan(v) for v in x[-7:]])
+    want = np.arctan(np.r_[x[::97], x[-7:]])
+    assert np.all(np.abs(got - want) <= 2 * np.spacing(np.abs(want))), np.max(np.abs(got - want) / np.spacing(np.abs(want)))
+    assert np.isnan(kernel._atan(np.nan))
+
+
+def test_kernel_matches_reference_through_stall_and_reverse_flow():
+    """μ ≈ 0.55 and 20° collective: elements in attached flow (the kernel's fast path), in the
+    stall blend, beyond it, and in reverse flow (u_T < 0, atan2 path) all occur, and the kernel
+    still equals the numpy reference to round-off."""
+    rotor = Rotor({"hinge_sequence": "LFP", "hinge_separation": 0.2, "inflow_model": "pitt_peters", "num_elements": 40})
+    N = rotor.N
+    u = RotorInputs(motion=Motion(velocity=np.array([120.0, 5.0, -3.0]), omega=np.array([0.1, -0.1, 0.05]),
+                                  gravity=np.array([0.3, -0.2, 9.8])),
+                    rotor_speed=27.0, collective=0.35, lateral_cyclic=0.05, longitudinal_cyclic=-0.1)
+    y = rotor.initial_state(azimuth=0.4)
+    y[:N] = 0.08
+    y[2 * N:3 * N] = np.linspace(-1.5, 1.5, N)
+    y[4 * N + 1:] = [0.03, 0.01, -0.01]
+    ev = rotor.evaluate(y, u)
+    a = np.abs(np.angle(np.exp(1j * ev.alpha)))            # |α| wrapped to [0, π]
+    stall, blend = np.radians(12.0), np.radians(4.0)
+    assert np.any(a < stall) and np.any((a > stall) & (a < stall + blend)) and np.any((a > stall + blend) & (a < np.pi / 2))
+    assert np.any(a > np.pi / 2), "no reverse-flow element"
+    ref = rotor.derivatives(y, u)
+    dy, out, _ = rotor.fast_evaluate(y, rotor.input_vector(u))
+    scale = np.maximum(np.abs(ref) + 1e-6 * np.max(np.abs(ref)), 1.0)
+    assert np.all(np.abs(dy - ref) <= 1e-12 * scale), np.max(np.abs(dy - ref) / scale)
+    loads = rotor.hub_loads(y, u)
+    assert np.allclose(out[kernel.O_F:kernel.O_F + 3], loads.force, rtol=1e-12, atol=1e-12 * np.max(np.abs(loads.force)))

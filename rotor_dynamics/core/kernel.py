@@ -39,6 +39,12 @@ INFLOW_CODES = {"prescribed": 0, "uniform": 1, "pitt_peters": 2}
 (O_F, O_M, O_FA, O_MA) = (0, 3, 6, 9)
 O_CT, O_CS, O_CC, O_MU, O_LF = 12, 13, 14, 15, 16
 NO = 17
+# rows of the element table (Rotor._kernel_arrays): r, ρ (from the inner hinge), Δr, lifting
+# fraction, twist, its sine and cosine, r/R, ½ ρ_air c Δr
+E_R, E_RHO, E_WIDTH, E_LIFTING, E_TWIST, E_SIN_TWIST, E_COS_TWIST, E_XR, E_QW = range(9)
+NE = 9
+W_UT, W_UP, W_ALPHA, W_D1, W_L1 = range(5)  # rows of evaluate's scratch, per element
+NW = 5
 
 
 @_njit
@@ -97,6 +103,37 @@ def _revolute(X, Y, Z, wb, wdb, a, k, qd, ang):
     return X, Y, Z, wb, wdb
 
 
+# arctan: the rational approximation of Cephes atan.c (S. L. Moshier, Cephes Math Library 2.8),
+# x + x³ P(x²)/Q(x²) on [0, 0.66] (peak relative error 2.6e-18), after reduction by
+# atan x = π/4 + atan((x − 1)/(x + 1)) and atan x = π/2 − atan(1/x).
+_ATAN_P = (-8.750608600031904122785e-01, -1.615753718733365076637e+01, -7.500855792314704667340e+01,
+           -1.228866684490136173410e+02, -6.485021904942025371773e+01)
+_ATAN_Q = (2.485846490142306297962e+01, 1.650270098316988542046e+02, 4.328810604912902668951e+02,
+           4.853903996359136964868e+02, 1.945506571482613964425e+02)
+_TAN_3PI_8 = 2.41421356237309504880
+_PI_2_LOW = 6.123233995736765886130e-17   # π/2 − fl(π/2)
+
+
+@_njit
+def _atan(x):
+    """arctan x to about an ulp of math.atan (test_kernel), without a libm call and without
+    branches (selects only), so that a loop calling it vectorizes. NaN in, NaN out."""
+    t = abs(x)
+    big = t > _TAN_3PI_8
+    mid = t > 0.66
+    num = -1.0 if big else (t - 1.0 if mid else t)
+    den = t if big else (t + 1.0 if mid else 1.0)
+    z = num / den
+    base = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
+    low = _PI_2_LOW if big else (0.5 * _PI_2_LOW if mid else 0.0)
+    P, Q = _ATAN_P, _ATAN_Q
+    zz = z * z
+    p = (((P[0] * zz + P[1]) * zz + P[2]) * zz + P[3]) * zz + P[4]
+    q = ((((zz + Q[0]) * zz + Q[1]) * zz + Q[2]) * zz + Q[3]) * zz + Q[4]
+    r = base + ((z * (zz * p / q) + z) + low)
+    return r if x >= 0.0 else -r
+
+
 @_njit
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -105,25 +142,29 @@ def _wrap(a):
 @_njit
 def _weight(x, limit, width):
     """airfoil._attached_weight: 1 up to limit, quintic smoothstep down to 0 over `width`."""
-    t = (abs(x) - limit) / width
-    if t <= 0.0:
+    d = abs(x) - limit
+    if d <= 0.0:  # tests before dividing: most elements are far inside or far outside the blend
         return 1.0
-    if t >= 1.0:
+    if d >= width:
         return 0.0
+    t = d / width
     return 1.0 - t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
 @_njit
-def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sa, ca):
-    """(c_l, c_d) at α (sa, ca = sin α, cos α, precomputed by the caller)."""
+def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct):
+    """(c_l, c_d) at α = φ + θ, given sin/cos of φ (sf, cf) and of θ (st, ct) for the flat plate."""
     if kind == 0:  # airfoil.BuiltinAirfoil
         al = alpha if -math.pi <= alpha < math.pi else _wrap(alpha)
         ar = al + math.pi if al < 0.0 else al - math.pi
         w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
         wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
-        wf = 1.0 - w0 - wr
         a = cfg[C_LIFT]
         d0, d1, d2 = cfg[C_D0], cfg[C_D1], cfg[C_D2]
+        if w0 == 1.0 and wr == 0.0:  # attached: the other two terms of the blend are exact zeros
+            return a * al, d0 + d1 * al + d2 * al * al
+        wf = 1.0 - w0 - wr
+        sa, ca = sf * ct + cf * st, cf * ct - sf * st  # sin α, cos α by angle addition
         cl = w0 * a * al + wr * (0.5 * a) * ar + wf * (2.0 * sa * ca)
         cd = w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar) + wf * (d0 + 2.0 * sa * sa)
         return cl, cd
@@ -150,20 +191,17 @@ def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sa, ca):
 
 
 @_njit
-def _inflow_rates(model, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, Om, out):
-    out[0] = 0.0
-    out[1] = 0.0
-    out[2] = 0.0
+def _inflow_rates(model, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, Om):
+    """(λ̇0, λ̇s, λ̇c) of the inflow model (inflow.py); zeros for prescribed inflow."""
     if model == 0:
-        return
+        return 0.0, 0.0, 0.0
     min_flow = 1e-4
     lt = lam0 + lam_free
     vt = max(math.hypot(mu, lt), min_flow)
     vm = max((mu * mu + lt * (lt + lam0)) / vt, min_flow)
     m0 = 8.0 / (3.0 * math.pi)
     if model == 1:
-        out[0] = Om * (CT - 2.0 * vt * lam0) / m0
-        return
+        return Om * (CT - 2.0 * vt * lam0) / m0, 0.0, 0.0
     chi = math.atan2(mu, lt) if lt > 0.0 else 0.5 * math.pi
     chi = min(chi, 0.5 * math.pi)
     X = math.tan(0.5 * chi)
@@ -174,14 +212,13 @@ def _inflow_rates(model, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, Om, out):
     x2 = (a * lam2 - k * lam0) / det
     x1 = lam1 / b
     m1 = 16.0 / (45.0 * math.pi)
-    out[0] = Om * (CT - vt * x0) / m0
-    out[1] = Om * (Cs - vm * x1) / m1
-    out[2] = Om * (Cc - vm * x2) / m1
+    return Om * (CT - vt * x0) / m0, Om * (Cs - vm * x1) / m1, Om * (Cc - vm * x2) / m1
 
 
 @_njit
-def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, want_loads):
-    """dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N)."""
+def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, want_loads, work):
+    """dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N);
+    `work` is scratch of shape (NW, num_elements)."""
     seq, N, afkind, model = icfg[0], icfg[1], icfg[2], icfg[3]
     e, de = cfg[C_E], cfg[C_DE]
     K1, K2, vpo = cfg[C_K1], cfg[C_K2], cfg[C_VPO]
@@ -215,13 +252,9 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     Cs = 0.0
     Cc = 0.0
     zero = (0.0, 0.0, 0.0)
-    # per-element constants, once per call instead of once per blade (the same operations)
-    xrs = np.empty(ne)
-    qws = np.empty(ne)
-    qfac = 0.5 * rho_air * cfg[C_CHORD]
-    for j in range(ne):
-        xrs[j] = elem[0, j] / R
-        qws[j] = qfac * elem[2, j]
+    lift_slope, d0, d1, d2 = cfg[C_LIFT], cfg[C_D0], cfg[C_D1], cfg[C_D2]
+    # |α| up to this has w0 = 1 and wr = 0 in _airfoil (α within [−π, π), |α ± π| = π − |α|)
+    attached = min(cfg[C_STALL], math.pi - cfg[C_RSTALL] - cfg[C_BLEND])
     for k in range(N):
         pk = psi + 2.0 * math.pi * k / N
         beta, zeta, bd, zd = y[k], y[N + k], y[2 * N + k], y[3 * N + k]
@@ -345,29 +378,47 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             sL1 = 0.0
             sD1r = 0.0
             sL1r = 0.0
+            # Three passes over the elements. (1) Everything of the attached case, with no call
+            # (atan is _atan), so that LLVM vectorizes it; (2) the other elements again, through
+            # atan2 and _airfoil; (3) the sums, in element order. One fused loop with libm calls
+            # spilled its ~20 live values at every call.
+            lc = lam1 * sk + lam2 * ck
             for j in range(ne):
-                rho_e, lifting, twist = elem[1, j], elem[3, j], elem[4, j]
-                xr = xrs[j]
-                li = OmR * (lam0 + xr * (lam1 * sk + lam2 * ck))
-                uT = T0 + rho_e * T1 - li * X[2]
-                uP = P0 + rho_e * P1 - li * Z[2]
+                li = OmR * (lam0 + elem[E_XR, j] * lc)
+                uT = T0 + elem[E_RHO, j] * T1 - li * X[2]
+                uP = P0 + elem[E_RHO, j] * P1 - li * Z[2]
+                alpha = _atan(uP / uT) + pout + elem[E_TWIST, j]   # φ = atan2(u_P, u_T) for u_T > 0
+                qd = elem[E_QW, j] * math.sqrt(uT * uT + uP * uP)   # ½ ρ c Δr · U
+                dL = qd * (lift_slope * alpha) * elem[E_LIFTING, j]  # built-in airfoil, attached
+                dD = qd * (d0 + d1 * alpha + d2 * alpha * alpha)
+                work[W_UT, j] = uT
+                work[W_UP, j] = uP
+                work[W_ALPHA, j] = alpha
+                work[W_D1, j] = dD * uT - dL * uP
+                work[W_L1, j] = dL * uT + dD * uP
+            for j in range(ne):
+                uT, alpha = work[W_UT, j], work[W_ALPHA, j]
+                if afkind == 0 and uT > 0.0 and abs(alpha) <= attached:
+                    continue     # _airfoil's blend is exactly the attached line there
+                uP = work[W_UP, j]
+                if not uT > 0.0:
+                    alpha = math.atan2(uP, uT) + pout + elem[E_TWIST, j]
                 U = math.sqrt(uT * uT + uP * uP)
-                alpha = math.atan2(uP, uT) + pout + twist
-                # sin α, cos α by angle addition: φ from (u_T, u_P)/U, the pitch from per-blade and
-                # per-element (twist) constants, saving two transcendental calls per element
                 if U > 0.0:
                     sf, cf = uP / U, uT / U
                 else:
                     sf, cf = 0.0, 1.0
-                st = sp * elem[6, j] + cp * elem[5, j]
-                ct = cp * elem[6, j] - sp * elem[5, j]
-                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a,
-                                  sf * ct + cf * st, cf * ct - sf * st)
-                qd = qws[j] * U          # (qfac · width) · U, as before
-                dL = qd * cl * lifting
+                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a, sf, cf,
+                                  sp * elem[E_COS_TWIST, j] + cp * elem[E_SIN_TWIST, j],
+                                  cp * elem[E_COS_TWIST, j] - sp * elem[E_SIN_TWIST, j])
+                qd = elem[E_QW, j] * U
+                dL = qd * cl * elem[E_LIFTING, j]
                 dD = qd * cd
-                D1 = dD * uT - dL * uP
-                L1 = dL * uT + dD * uP
+                work[W_D1, j] = dD * uT - dL * uP
+                work[W_L1, j] = dL * uT + dD * uP
+            for j in range(ne):
+                rho_e, xr = elem[E_RHO, j], elem[E_XR, j]
+                D1, L1 = work[W_D1, j], work[W_L1, j]
                 qb -= D1 * (xb0 + rho_e * xb1) + L1 * (zb0 + rho_e * zb1)
                 qz -= D1 * (xz0 + rho_e * xz1) + L1 * (zz0 + rho_e * zz1)
                 sD1 += D1
@@ -410,11 +461,8 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     Cs /= norm
     Cc /= norm
     dy[4 * N] = Om
-    tmp = np.empty(3)
-    _inflow_rates(model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT / cfg[C_TIPB2], Cs, Cc, mu, lam_free, abs(Om), tmp)
-    dy[4 * N + 1] = tmp[0]
-    dy[4 * N + 2] = tmp[1]
-    dy[4 * N + 3] = tmp[2]
+    dy[4 * N + 1], dy[4 * N + 2], dy[4 * N + 3] = _inflow_rates(
+        model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT / cfg[C_TIPB2], Cs, Cc, mu, lam_free, abs(Om))
     for i in range(3):
         out[O_F + i] = F[i]
         out[O_M + i] = Mom[i]
@@ -439,19 +487,20 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
     tmp = np.empty(m)
     out = np.empty(NO)
     pitch = np.empty((2, N))
+    work = np.empty((NW, elem.shape[1]))
     y = y.copy()
     for step in range(n):
         u0, um, u1 = U[2 * step], U[2 * step + 1], U[2 * step + 2]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, False)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, False, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, False)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, False, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, False)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, False, work)
         for i in range(m):
             tmp[i] = y[i] + dt * k3[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, False)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, False, work)
         for i in range(m):
             y[i] = y[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         y[4 * N] = y[4 * N] % (2.0 * math.pi)
@@ -472,6 +521,7 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
     PITCH = np.empty((B, 2, N))
     codes = np.zeros(B, np.int64)
     dy = np.empty(m)
+    work = np.empty((NW, elem.shape[1]))
     for b in range(B):
         y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b], U[offs[b]:offs[b + 1]])
         code = 0
@@ -493,5 +543,5 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
             y[4 * N + 1] = inflow_ratio
         codes[b] = code
         Y[b] = y
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], True)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], True, work)
     return Y, OUT, PITCH, codes

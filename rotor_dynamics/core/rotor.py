@@ -129,8 +129,12 @@ class Rotor:
         self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
                                K.INFLOW_CODES[p["inflow_model"]]], dtype=np.int64)
         el = self.elem
-        self._elem = np.ascontiguousarray(np.stack([el.r, el.rho, el.width, el.lifting, el.twist,
-                                                     np.sin(el.twist), np.cos(el.twist)]))
+        rows = np.empty((K.NE, el.r.size))  # layout kernel.E_*
+        rows[K.E_R], rows[K.E_RHO], rows[K.E_WIDTH], rows[K.E_LIFTING], rows[K.E_TWIST] = el.r, el.rho, el.width, el.lifting, el.twist
+        rows[K.E_SIN_TWIST], rows[K.E_COS_TWIST] = np.sin(el.twist), np.cos(el.twist)
+        rows[K.E_XR] = el.r / self.R
+        rows[K.E_QW] = (0.5 * p["air_density"] * p["chord"]) * el.width
+        self._elem = rows
         if table:
             af = self.airfoil
             self._table = (af.alpha.copy(), af.mach.copy(), np.ascontiguousarray(af.cl), np.ascontiguousarray(af.cd))
@@ -170,7 +174,7 @@ class Rotor:
         out = np.zeros(K.NO)
         pitch = np.empty((2, self.N))
         K.evaluate(self._icfg, self._cfg, self._elem, *self._table, np.ascontiguousarray(y, float),
-                   np.ascontiguousarray(u_row, float), dy, out, pitch, loads)
+                   np.ascontiguousarray(u_row, float), dy, out, pitch, loads, np.empty((K.NW, self._elem.shape[1])))
         return dy, out, pitch
 
     def integrate(self, y: np.ndarray, dt: float, n: int, U: np.ndarray) -> np.ndarray:
