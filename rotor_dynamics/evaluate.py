@@ -161,9 +161,11 @@ class Progress:
 # -- reading -----------------------------------------------------------------------------
 @dataclass
 class Inputs:
-    """Decoded input messages as plain numbers, sorted by header stamp."""
+    """Decoded input messages per topic kind, each sorted by header stamp (ties: recording order):
+    {"t": int64 stamps, "fields": float arrays, one row per message} ("payload": a list of
+    (names, positions, velocities) for controls), only kinds with messages."""
 
-    events: list[tuple]          # (stamp_ns, kind_rank, seq, kind, payload)
+    streams: dict[str, dict]
     first_ns: int
     last_ns: int
 
@@ -190,14 +192,19 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
     for p in paths:
         if not p.exists():
             raise EvalError(f"input bag {p} does not exist")
+    reader = None
+    for p in paths:
         try:  # open each bag alone first, so the error names the bad one
-            _open_reader([p], ts).close()
+            reader = _open_reader([p], ts)
         except Exception as exc:  # noqa: BLE001 - any failure of a third-party reader is "unreadable"
             raise EvalError(f"cannot read bag {p}: {_one_line(exc)}") from None
-    try:
-        reader = _open_reader(paths, ts)
-    except Exception as exc:  # noqa: BLE001
-        raise EvalError(f"cannot read bags {', '.join(map(str, paths))}: {_one_line(exc)}") from None
+        if len(paths) > 1:
+            reader.close()
+    if len(paths) > 1:
+        try:
+            reader = _open_reader(paths, ts)
+        except Exception as exc:  # noqa: BLE001
+            raise EvalError(f"cannot read bags {', '.join(map(str, paths))}: {_one_line(exc)}") from None
     try:
         by_topic: dict[str, list] = {}
         for c in reader.connections:
@@ -217,44 +224,33 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
             listed = ", ".join(topics[k] for k in ("odom", "imu", "controls", "accel"))
             raise EvalError(f"none of the input topics ({listed}) is in {_names(paths)}")
         summary.topics = {k: topics[k] for k in wanted}
-        kind_of = {c.id: k for k, cs in wanted.items() for c in cs}
         conns = [c for cs in wanted.values() for c in cs]
         total = sum(c.msgcount for c in conns)
-        events: list[tuple] = []
+        # only collect here (per kind, in recording order); decoding is per kind, vectorized
+        lists = {k: [] for k in wanted}
+        dest = {c.id: lists[k].append for k, cs in wanted.items() for c in cs}
         seq = 0
-        fast = {"odom": _fast_odom, "imu": _fast_imu, "accel": _fast_accel, "controls": _fast_controls}
         try:
-            for conn, bag_t, raw in reader.messages(connections=conns):
+            for rec in reader.messages(connections=conns):
+                dest[rec[0].id](rec)
                 seq += 1
-                if not seq % 1024:
+                if not seq & 1023:
                     progress.update("reading", seq, total)
-                kind = kind_of[conn.id]
-                try:
-                    try:   # a direct CDR read of the few fields used; rosbags decides anything unusual
-                        t, payload = fast[kind](raw)
-                    except Exception:  # noqa: BLE001
-                        msg = reader.deserialize(raw, conn.msgtype)
-                        t, payload = _decode(kind, msg)
-                except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
-                    summary.undecodable += 1
-                    continue
-                if t == 0:   # unstamped: the receive (bag) time, as the node does
-                    t = int(bag_t)
-                    summary.unstamped[kind] = summary.unstamped.get(kind, 0) + 1
-                summary.read[kind] += 1
-                events.append((t, KIND_ORDER[kind], seq, kind, payload))
             progress.update("reading", seq, total)
-        except EvalError:
-            raise
         except Exception as exc:  # noqa: BLE001 - a truncated or corrupt storage file
             raise EvalError(f"cannot read bag {_names(paths)}: {_one_line(exc)}") from None
+        streams = {}
+        for kind, recs in lists.items():
+            st = _decode_stream(kind, [r[2] for r in recs], [r[1] for r in recs],
+                                lambda raw, k=kind: reader.deserialize(raw, INPUT_TYPES[k]), summary)
+            if st is not None:
+                streams[kind] = st
     finally:
         reader.close()
         progress.close()
-    if not events:
+    if not streams:
         raise EvalError(f"no messages on the input topics ({', '.join(summary.topics.values())}) in {_names(paths)}")
-    events.sort(key=lambda e: (e[0], e[1], e[2]))
-    return Inputs(events, events[0][0], events[-1][0])
+    return Inputs(streams, min(int(s["t"][0]) for s in streams.values()), max(int(s["t"][-1]) for s in streams.values()))
 
 
 def _decode(kind: str, msg) -> tuple[int, tuple]:
@@ -277,9 +273,7 @@ def _decode(kind: str, msg) -> tuple[int, tuple]:
 # encapsulation header, as CDR alignment does.
 _HDR = struct.Struct("<iiI")       # sec, nanosec (as int, checked), frame_id length
 _U32 = struct.Struct("<I")
-_ODOM_D = struct.Struct("<85d")    # pose (7) + covariance (36) + twist (6) + covariance (36)
-_IMU_D = struct.Struct("<37d")
-_ACC_D = struct.Struct("<6d")
+_WIDTHS = {"odom": (4, 3, 3), "imu": (3, 3), "accel": (3, 3)}
 
 
 def _string_end(raw, pos: int) -> int:
@@ -309,32 +303,23 @@ def _end_ok(raw, end: int) -> None:
         raise ValueError("size")
 
 
-def _fast_odom(raw):
+def _parse(kind: str, raw):
+    """The layout of one message: (stamp ns, float64 arrays [(offset, count)], fields used
+    [(offset, count)] in payload order, joint names or None); raises for anything unusual.
+    The layout depends only on the bytes outside the stamp and the float64 arrays."""
     t, pos = _header(raw)
-    pos = _align(_string_end(raw, _align(pos, 4)), 8)
-    d = _ODOM_D.unpack_from(raw, pos)
-    _end_ok(raw, pos + 85 * 8)
-    return t, (d[3:7], d[43:46], d[46:49])
-
-
-def _fast_imu(raw):
-    t, pos = _header(raw)
-    pos = _align(pos, 8)
-    d = _IMU_D.unpack_from(raw, pos)
-    _end_ok(raw, pos + 37 * 8)
-    return t, (d[13:16], d[25:28])
-
-
-def _fast_accel(raw):
-    t, pos = _header(raw)
-    pos = _align(pos, 8)
-    d = _ACC_D.unpack_from(raw, pos)
-    _end_ok(raw, pos + 48)
-    return t, (d[0:3], d[3:6])
-
-
-def _fast_controls(raw):
-    t, pos = _header(raw)
+    if kind == "odom":   # pose (7) + covariance (36) + twist (6) + covariance (36) after child_frame_id
+        pos = _align(_string_end(raw, _align(pos, 4)), 8)
+        _end_ok(raw, pos + 85 * 8)
+        return t, [(pos, 85)], [(pos + 3 * 8, 4), (pos + 43 * 8, 3), (pos + 46 * 8, 3)], None
+    if kind == "imu":    # orientation (4), 9, angular_velocity (3), 9, linear_acceleration (3), 9
+        pos = _align(pos, 8)
+        _end_ok(raw, pos + 37 * 8)
+        return t, [(pos, 37)], [(pos + 13 * 8, 3), (pos + 25 * 8, 3)], None
+    if kind == "accel":
+        pos = _align(pos, 8)
+        _end_ok(raw, pos + 48)
+        return t, [(pos, 6)], [(pos, 3), (pos + 24, 3)], None
     pos = _align(pos, 4)
     (count,) = _U32.unpack_from(raw, pos)
     pos += 4
@@ -344,19 +329,114 @@ def _fast_controls(raw):
         end = _string_end(raw, pos)
         names.append(bytes(raw[pos + 4:end - 1]).decode())
         pos = end
-    seqs = []
+    arrays = []
     for _ in range(3):   # position, velocity, effort
         pos = _align(pos, 4)
         (n,) = _U32.unpack_from(raw, pos)
         pos += 4
         if n:
             pos = _align(pos, 8)
-            seqs.append(list(struct.unpack_from(f"<{n}d", raw, pos)))
-            pos += 8 * n
-        else:
-            seqs.append([])
+            if pos + 8 * n > len(raw):
+                raise ValueError("size")
+        arrays.append((pos, n))
+        pos += 8 * n
     _end_ok(raw, pos)
-    return t, (names, seqs[0], seqs[1])
+    return t, arrays, arrays[:2], names
+
+
+def _fast(kind: str, raw):
+    """(stamp ns, payload) by the direct read, as `_decode` gives them from rosbags' message."""
+    t, _, fields, names = _parse(kind, raw)
+    vals = [struct.unpack_from(f"<{n}d", raw, off) for off, n in fields]
+    if names is None:
+        return t, tuple(vals)
+    return t, (names, list(vals[0]), list(vals[1]))
+
+
+def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Summary) -> dict | None:
+    """One kind's messages decoded and sorted by stamp (ties: recording order), see `Inputs`.
+
+    Messages of one length whose bytes outside the stamp and the float64 arrays equal those of a
+    message `_parse` accepts have its layout: their numbers are read for all at once with numpy.
+    Any other message is read alone (`_fast`, else rosbags); one that neither decodes is counted
+    undecodable and dropped."""
+    n = len(raws)
+    if not n:
+        return None
+    ctl = kind == "controls"
+    t = np.zeros(n, np.int64)
+    done = np.zeros(n, bool)
+    fields = None if ctl else [np.empty((n, w)) for w in _WIDTHS[kind]]
+    payload = [None] * n if ctl else None
+    lens = np.fromiter(map(len, raws), np.int64, n)
+    for L in np.unique(lens).tolist():
+        todo = np.flatnonzero(lens == L)
+        if todo.size < 8:
+            continue
+        A = np.frombuffer(b"".join([raws[i] for i in todo.tolist()]), np.uint8).reshape(todo.size, L)
+        tries = 0
+        while todo.size and tries < 6:   # a few layouts (or odd messages) per length; the rest one by one
+            tries += 1
+            rep = raws[int(todo[0])]
+            try:
+                _, arrays, flds, names = _parse(kind, rep)
+            except Exception:  # noqa: BLE001 - an unusual message, read alone below
+                todo, A = todo[1:], A[1:]
+                continue
+            skip = sorted([(4, 12)] + [(o, o + 8 * c) for o, c in arrays])
+            ref = np.frombuffer(rep, np.uint8)
+            ok = np.ones(A.shape[0], bool)
+            a = 0
+            for s, e in skip + [(L, L)]:   # every byte between the skipped ranges
+                if s > a:
+                    ok &= np.all(A[:, a:s] == ref[a:s], axis=1)
+                a = max(a, e)
+            nsec = np.ascontiguousarray(A[:, 8:12]).view("<i4")[:, 0]
+            ok &= nsec >= 0      # as `_header`: rosbags decides a nanosec >= 2**31
+            every = bool(ok.all())
+            rows, B = (todo, A) if every else (todo[ok], A[ok])
+            t[rows] = np.ascontiguousarray(B[:, 4:8]).view("<i4")[:, 0].astype(np.int64) * NS + nsec[ok]
+            vals = [np.ascontiguousarray(B[:, o:o + 8 * c]).view("<f8") if c else np.empty((rows.size, 0))
+                    for o, c in flds]
+            if ctl:
+                for i, p, v in zip(rows.tolist(), vals[0].tolist(), vals[1].tolist()):
+                    payload[i] = (names, p, v)
+            else:
+                for f, v in zip(fields, vals):
+                    f[rows] = v
+            done[rows] = True
+            if every:
+                break
+            todo, A = todo[~ok], A[~ok]
+    bad = np.zeros(n, bool)
+    for i in np.flatnonzero(~done).tolist():
+        try:
+            try:   # a direct CDR read of the few fields used; rosbags decides anything unusual
+                ti, p = _fast(kind, raws[i])
+            except Exception:  # noqa: BLE001
+                ti, p = _decode(kind, deserialize(raws[i]))
+        except Exception:  # noqa: BLE001 - a corrupt message is skipped and counted
+            bad[i] = True
+            continue
+        t[i] = ti
+        if ctl:
+            payload[i] = p
+        else:
+            for f, v in zip(fields, p):
+                f[i] = v
+    zero = (t == 0) & ~bad
+    if zero.any():   # unstamped: the receive (bag) time, as the node does
+        t[zero] = np.asarray(bag_t, np.int64)[zero]
+        summary.unstamped[kind] = summary.unstamped.get(kind, 0) + int(zero.sum())
+    summary.undecodable += int(bad.sum())
+    keep = np.flatnonzero(~bad)
+    if not keep.size:
+        return None
+    summary.read[kind] += int(keep.size)
+    order = keep[np.argsort(t[keep], kind="stable")]
+    if ctl:
+        return {"t": t[order], "payload": [payload[i] for i in order.tolist()]}
+    return {"t": t[order], "fields": [f[order] for f in fields]}
 
 
 def _feed(pipeline, kind: str, t: int, payload: tuple, summary: Summary) -> None:
@@ -375,22 +455,6 @@ def table_columns(num_blades: int) -> list[str]:
 
 
 BLOCK = 50   # output instants per Pipeline.advance_many call
-
-
-def _streams(events: list[tuple]) -> dict[str, dict]:
-    """The sorted events split per topic kind: stamps (int64) and fields as arrays (controls: payloads)."""
-    per: dict[str, list] = {}
-    for e in events:
-        per.setdefault(e[3], []).append(e)
-    out = {}
-    for kind, evs in per.items():
-        t = np.array([e[0] for e in evs], dtype=np.int64)
-        if kind == "controls":
-            out[kind] = {"t": t, "payload": [e[4] for e in evs]}
-        else:
-            width = len(evs[0][4])
-            out[kind] = {"t": t, "fields": [np.array([e[4][i] for e in evs], dtype=float) for i in range(width)]}
-    return out
 
 
 def _concat(blocks):
@@ -425,11 +489,17 @@ def _table(res, N: int) -> np.ndarray:
 
 
 def write_csv(path: Path, columns: list[str], table: np.ndarray, stamps: np.ndarray) -> None:
-    lines = [",".join(columns)]
-    for t, row in zip(stamps.tolist(), table[:, 2:].tolist()):
-        lines.append(f"{t},{t // NS}.{t % NS:09d}," + ",".join(map(repr, row)))
+    """stamp_ns, the exact decimal seconds, then every number as repr(float)."""
+    ts = stamps.tolist()
+    heads = [f"{t},{t // NS}.{t % NS:09d}," for t in ts]
+    if ts and table.shape[1] > 2:
+        # str() of the nested list reprs every float in C ("[[a, b], [c, d]]"); a float's repr has
+        # no ", " or "]", so the rows are exactly ",".join(map(repr, row)), much faster
+        rows = str(table[:, 2:].tolist())[2:-2].replace(", ", ",").split("],[")
+    else:
+        rows = [",".join(map(repr, row)) for row in table[:, 2:].tolist()]
     with open(path, "w", newline="") as fh:
-        fh.write("\n".join(lines) + "\n")
+        fh.write("\n".join([",".join(columns), *map(str.__add__, heads, rows)]) + "\n")
 
 
 # -- outputs -----------------------------------------------------------------------------
@@ -622,7 +692,7 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
     k1 = grid_index(data.last_ns, rate)
     N = pipeline.rotor.N
     n_out = max(0, k1 - k0 + 1)
-    streams = _streams(data.events)
+    streams = data.streams
     ptr = {k: 0 for k in streams}
 
     def feed_until(limit: int) -> None:

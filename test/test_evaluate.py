@@ -430,3 +430,111 @@ def test_templated_output_equals_rosbags(frame_id, m):
         w, js = ev._messages(res, i, frame_id, TS)
         assert fast[0][i] == bytes(TS.serialize_cdr(w, ev.WRENCH_TYPE))
         assert fast[1][i] == bytes(TS.serialize_cdr(js, ev.STATES_TYPE))
+
+
+@pytest.mark.parametrize("shape", [(0, 5), (1, 3), (1, 2), (6, 9)])
+def test_csv_rows_are_repr_of_every_float(tmp_path, shape):
+    """write_csv's text is ",".join(map(repr, row)) per row, for odd values and shapes too."""
+    B, n = shape
+    rng = np.random.default_rng(n)
+    table = rng.normal(size=(B, n)) * 10.0 ** rng.integers(-300, 300, size=(B, n))
+    odd = [math.nan, math.inf, -math.inf, -0.0, 0.0, 5e-324, 1e16, 123456789.0, 0.1]
+    table[:, 2:].flat[:len(odd)] = odd[:table[:, 2:].size]
+    stamps = np.array([-NS - 1, 0, 5, NS, T0, 2**62, 7][:B], np.int64)
+    cols = [f"c{i}" for i in range(n)]
+    ev.write_csv(tmp_path / "t.csv", cols, table, stamps)
+    want = [",".join(cols)] + [f"{t},{t // NS}.{t % NS:09d}," + ",".join(map(repr, row))
+                               for t, row in zip(stamps.tolist(), table[:, 2:].tolist())]
+    assert (tmp_path / "t.csv").read_text() == "\n".join(want) + "\n"
+
+
+def _reference_stream(kind, raws, bag_t):
+    """The per-message decode by rosbags' deserializer (stamp 0: bag time), sorted by stamp."""
+    out = []
+    for seq, (raw, bt) in enumerate(zip(raws, bag_t)):
+        try:
+            t, p = ev._decode(kind, TS.deserialize_cdr(raw, ev.INPUT_TYPES[kind]))
+        except Exception:  # noqa: BLE001
+            continue
+        out.append((t or bt, seq, p))
+    out.sort(key=lambda e: (e[0], e[1]))
+    return out
+
+
+def _bits(values):
+    return np.asarray(values, np.float64).tobytes()
+
+
+@pytest.mark.parametrize("kind", ["odom", "imu", "accel", "controls"])
+def test_vectorized_decode_equals_rosbags(kind):
+    """`_decode_stream` (numpy over messages of one layout, one by one otherwise) gives what rosbags'
+    deserializer gives, message by message, on odd inputs mixed into runs of ordinary ones."""
+    rng = np.random.default_rng(len(kind))
+    typ = ev.INPUT_TYPES[kind]
+
+    def make(t_ns, frame="base_link", nanosec=None, names=None, npos=None, nvel=None):
+        vals = rng.normal(size=9)
+        vals[rng.integers(9)] = rng.choice([math.nan, -0.0, math.inf, 1e-310])
+        if kind == "odom":
+            msg = odom_msg(t_ns, q=vals[:4], v=vals[4:7], w=vals[6:9])
+            msg.header.frame_id = frame
+        elif kind == "imu":
+            msg = imu_msg(t_ns, f=vals[:3], w=vals[3:6])
+            msg.header.frame_id = frame
+        elif kind == "accel":
+            msg = T[typ](header=_header(t_ns, frame), accel=T["geometry_msgs/msg/Accel"](linear=_v3(vals[:3]), angular=_v3(vals[3:6])))
+        else:
+            names = names if names is not None else ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
+            msg = T[typ](header=_header(t_ns, frame), name=names,
+                         position=vals[:len(names) if npos is None else npos].copy(),
+                         velocity=np.resize(vals, len(names) if nvel is None else nvel), effort=np.zeros(0))
+        if nanosec is not None:
+            msg.header.stamp.nanosec = nanosec
+        return msg
+
+    raws, bag_t = [], []
+
+    def put(msg, big=False, edit=None):
+        raw = bytes(TS.serialize_cdr(msg, typ, little_endian=not big))
+        raws.append(edit(raw) if edit else raw)
+        bag_t.append(T0 + 10 * len(raws))
+
+    put(make(T0, frame="base_lonk"), big=True)          # an unusual first message of its length
+    for i in range(40):
+        t = T0 + (i % 17) * 20_000_000                    # repeated stamps: recording order decides
+        put(make(t))
+        if i % 7 == 3:
+            put(make(t, frame="base_lonk"))               # same length, other frame id
+        if i == 5:
+            put(make(t), big=True)                        # big-endian, same length
+        if i == 6:
+            put(make(0))                                  # unstamped
+        if i == 7:
+            put(make(t, nanosec=2**31 + 5))               # nanosec read as uint32 by rosbags
+        if i == 8:
+            put(make(t), edit=lambda r: r[:-8])           # truncated
+        if i == 9:
+            put(make(t), edit=lambda r: r + b"\x00" * 8)  # trailing bytes
+        if i == 10:
+            put(make(t), edit=lambda r: r[:16] + b"\xff\xfe" + r[18:])   # invalid UTF-8 frame id
+        if i == 11:
+            put(make(t, frame=""))
+        if kind == "controls" and i % 5 == 2:
+            put(make(t, names=["rotor", "collective"], npos=0))          # no positions
+        if kind == "controls" and i == 12:
+            put(make(t, nvel=1))                          # velocity of the wrong length (the pipeline refuses it)
+        if kind == "controls" and i % 6 == 1:
+            put(make(t, npos=3, nvel=5))                  # same length, the numbers split differently
+    for i in range(10):
+        put(make(T0 + i, frame="x"))                      # a second layout of its own length
+    summary = ev.Summary()
+    got = ev._decode_stream(kind, raws, bag_t, lambda raw: TS.deserialize_cdr(raw, typ), summary)
+    want = _reference_stream(kind, raws, bag_t)
+    assert summary.read[kind] == len(want) and summary.undecodable == len(raws) - len(want)
+    assert got["t"].tolist() == [e[0] for e in want]
+    if kind == "controls":
+        assert [(list(n), _bits(p), _bits(v)) for n, p, v in got["payload"]] == [
+            (list(p[0]), _bits(p[1]), _bits(p[2])) for _, _, p in want]
+    else:
+        for j, f in enumerate(got["fields"]):
+            assert f.tobytes() == _bits([e[2][j] for e in want])
