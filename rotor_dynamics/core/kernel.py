@@ -142,32 +142,31 @@ def _wrap(a):
 @_njit
 def _weight(x, limit, width):
     """airfoil._attached_weight: 1 up to limit, quintic smoothstep down to 0 over `width`."""
-    d = abs(x) - limit
-    if d <= 0.0:  # tests before dividing: most elements are far inside or far outside the blend
-        return 1.0
-    if d >= width:
-        return 0.0
-    t = d / width
+    t = min(max((abs(x) - limit) / width, 0.0), 1.0)  # clamped, no branch: 1 − 0 = 1 and 1 − 1 = 0 exactly
     return 1.0 - t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+@_njit
+def _builtin(cfg, al, sa, ca):
+    """airfoil.BuiltinAirfoil (c_l, c_d) at α = al in [−π, π), sa, ca = sin α, cos α; no branch,
+    so that the element pass calling it vectorizes."""
+    ar = al + math.pi if al < 0.0 else al - math.pi
+    w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
+    wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
+    wf = 1.0 - w0 - wr
+    a = cfg[C_LIFT]
+    d0, d1, d2 = cfg[C_D0], cfg[C_D1], cfg[C_D2]
+    cl = w0 * a * al + wr * (0.5 * a) * ar + wf * (2.0 * sa * ca)
+    cd = w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar) + wf * (d0 + 2.0 * sa * sa)
+    return cl, cd
 
 
 @_njit
 def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct):
     """(c_l, c_d) at α = φ + θ, given sin/cos of φ (sf, cf) and of θ (st, ct) for the flat plate."""
-    if kind == 0:  # airfoil.BuiltinAirfoil
+    if kind == 0:
         al = alpha if -math.pi <= alpha < math.pi else _wrap(alpha)
-        ar = al + math.pi if al < 0.0 else al - math.pi
-        w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
-        wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
-        a = cfg[C_LIFT]
-        d0, d1, d2 = cfg[C_D0], cfg[C_D1], cfg[C_D2]
-        if w0 == 1.0 and wr == 0.0:  # attached: the other two terms of the blend are exact zeros
-            return a * al, d0 + d1 * al + d2 * al * al
-        wf = 1.0 - w0 - wr
-        sa, ca = sf * ct + cf * st, cf * ct - sf * st  # sin α, cos α by angle addition
-        cl = w0 * a * al + wr * (0.5 * a) * ar + wf * (2.0 * sa * ca)
-        cd = w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar) + wf * (d0 + 2.0 * sa * sa)
-        return cl, cd
+        return _builtin(cfg, al, sf * ct + cf * st, cf * ct - sf * st)
     # airfoil.TableAirfoil: bilinear, periodic α, clamped Mach
     al = _wrap(alpha)
     na = t_alpha.size
@@ -253,7 +252,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     Cc = 0.0
     zero = (0.0, 0.0, 0.0)
     lift_slope, d0, d1, d2 = cfg[C_LIFT], cfg[C_D0], cfg[C_D1], cfg[C_D2]
-    # |α| up to this has w0 = 1 and wr = 0 in _airfoil (α within [−π, π), |α ± π| = π − |α|)
+    # |α| up to this has w0 = 1 and wr = 0 in _builtin (α within [−π, π), |α ± π| = π − |α|)
     attached = min(cfg[C_STALL], math.pi - cfg[C_RSTALL] - cfg[C_BLEND])
     for k in range(N):
         pk = psi + 2.0 * math.pi * k / N
@@ -364,9 +363,9 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
         mk = zero
         if aero:
             pout = vpo if seq == 1 else th
-            sk, ck = math.sin(pk), math.cos(pk)
+            sk, ck = s, c   # sin ψ_k, cos ψ_k (the joint chain's)
             # Everything along the blade is affine in ρ: project once per blade, then the element
-            # loop is scalar (u_T = T0 + ρ T1 − ΩR λ_i X_z, u_P likewise; Q = −D1 (X·J) − L1 (Z·J)).
+            # passes are scalar (u_T = T0 + ρ T1 − ΩR λ_i X_z, u_P likewise; Q = −D1 (X·J) − L1 (Z·J)).
             base = _sub(_add(_add(v, vcg), _cross(w, _add(lhub, o))), wind)
             slope = _add(_cross(wb, u_), _cross(w, u_))
             T0, T1, P0, P1 = _dot(base, X), _dot(slope, X), _dot(base, Z), _dot(slope, Z)
@@ -378,10 +377,12 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             sL1 = 0.0
             sD1r = 0.0
             sL1r = 0.0
-            # Three passes over the elements. (1) Everything of the attached case, with no call
-            # (atan is _atan), so that LLVM vectorizes it; (2) the other elements again, through
-            # atan2 and _airfoil; (3) the sums, in element order. One fused loop with libm calls
-            # spilled its ~20 live values at every call.
+            # Three passes over the elements, so that the common case vectorizes: (1) attached flow
+            # on the built-in airfoil, with no call (arctan is _atan); (2) the other elements
+            # again: stall and reverse flow of the built-in airfoil inline (_builtin), table
+            # airfoils and oddities (u_T = 0, non-finite, far out of range) through atan2 and
+            # _airfoil; (3) the sums, in element order. (One fused loop with libm calls spilled
+            # its ~20 live values at every call.)
             lc = lam1 * sk + lam2 * ck
             for j in range(ne):
                 li = OmR * (lam0 + elem[E_XR, j] * lc)
@@ -389,7 +390,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
                 uP = P0 + elem[E_RHO, j] * P1 - li * Z[2]
                 alpha = _atan(uP / uT) + pout + elem[E_TWIST, j]   # φ = atan2(u_P, u_T) for u_T > 0
                 qd = elem[E_QW, j] * math.sqrt(uT * uT + uP * uP)   # ½ ρ c Δr · U
-                dL = qd * (lift_slope * alpha) * elem[E_LIFTING, j]  # built-in airfoil, attached
+                dL = qd * (lift_slope * alpha) * elem[E_LIFTING, j]  # _builtin with w0 = 1, wr = 0
                 dD = qd * (d0 + d1 * alpha + d2 * alpha * alpha)
                 work[W_UT, j] = uT
                 work[W_UP, j] = uP
@@ -399,18 +400,24 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             for j in range(ne):
                 uT, alpha = work[W_UT, j], work[W_ALPHA, j]
                 if afkind == 0 and uT > 0.0 and abs(alpha) <= attached:
-                    continue     # _airfoil's blend is exactly the attached line there
+                    continue     # (1) was exact: _builtin's blend is the attached line there
                 uP = work[W_UP, j]
-                if not uT > 0.0:
-                    alpha = math.atan2(uP, uT) + pout + elem[E_TWIST, j]
                 U = math.sqrt(uT * uT + uP * uP)
-                if U > 0.0:
+                st = sp * elem[E_COS_TWIST, j] + cp * elem[E_SIN_TWIST, j]   # sin, cos of θ + twist
+                ct = cp * elem[E_COS_TWIST, j] - sp * elem[E_SIN_TWIST, j]
+                if afkind == 0 and uT != 0.0 and abs(alpha) < 2.0 * math.pi and math.isfinite(uP):
+                    if not uT > 0.0:  # reverse flow: atan2 = atan of the ratio ± π
+                        alpha += math.pi if uP >= 0.0 else -math.pi
+                    al = alpha - 2.0 * math.pi if alpha >= math.pi else (alpha + 2.0 * math.pi if alpha < -math.pi else alpha)
                     sf, cf = uP / U, uT / U
+                    cl, cd = _builtin(cfg, al, sf * ct + cf * st, cf * ct - sf * st)
                 else:
-                    sf, cf = 0.0, 1.0
-                cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a, sf, cf,
-                                  sp * elem[E_COS_TWIST, j] + cp * elem[E_SIN_TWIST, j],
-                                  cp * elem[E_COS_TWIST, j] - sp * elem[E_SIN_TWIST, j])
+                    alpha = math.atan2(uP, uT) + pout + elem[E_TWIST, j]
+                    if U > 0.0:
+                        sf, cf = uP / U, uT / U
+                    else:
+                        sf, cf = 0.0, 1.0
+                    cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a, sf, cf, st, ct)
                 qd = elem[E_QW, j] * U
                 dL = qd * cl * elem[E_LIFTING, j]
                 dD = qd * cd
