@@ -437,6 +437,73 @@ class Pipeline:
             self.accel.extend(t, np.concatenate([fields[0], fields[1]], 1))
         return refused
 
+    def add_controls_many(self, stamps: np.ndarray, payloads: Sequence[tuple]) -> int:
+        """`add_controls` for many messages (payload = (names, positions, velocities)) in stamp
+        order: the same result as one by one; returns the number refused. Runs of messages with
+        the same joint names and field lengths are done with numpy; anything unusual (unsorted or
+        repeated stamps, a rewind, bounded buffers) goes one by one."""
+        t = np.asarray(stamps, np.int64)
+        if t.size == 0:
+            return 0
+        sigs = (self.controls, self._rate_flags, self.rotor_speed)
+        if (np.any(t[1:] <= t[:-1]) or any(sg.capacity is not None for sg in sigs)
+                or any(sg.stamps and int(t[0]) <= sg.stamps[-1] for sg in sigs)
+                or (self.t_ns is not None and int(t[0]) < self.t_ns - MAX_REWIND_NS)):
+            before = self.health.dropped["controls"]
+            for ti, payload in zip(t, payloads):
+                self.add_controls(int(ti), *payload)
+            return self.health.dropped["controls"] - before
+        refused = 0
+        a, n = 0, t.size
+        while a < n:
+            names, pos, vel = payloads[a]
+            shape = (len(pos), len(vel))
+            b = a + 1
+            while b < n and (len(payloads[b][1]), len(payloads[b][2])) == shape and payloads[b][0] == names:
+                b += 1
+            refused += self._controls_run(t[a:b], list(names), payloads[a:b], *shape)
+            a = b
+        return refused
+
+    def _controls_run(self, t: np.ndarray, names: list[str], payloads: Sequence[tuple], n_pos: int, n_vel: int) -> int:
+        """Messages with the same names and field lengths (add_controls_many)."""
+        K, m = t.size, len(names)
+        if (n_vel and n_vel != m) or n_pos not in (0, m):
+            self.health.dropped["controls"] += K
+            return K
+        P = np.asarray([p[1] for p in payloads], float).reshape(K, n_pos)
+        V = np.asarray([p[2] for p in payloads], float).reshape(K, n_vel)
+        ok = np.all(np.isfinite(P), 1) & np.all(np.isfinite(V), 1)
+        refused = int(K - np.count_nonzero(ok))
+        self.health.dropped["controls"] += refused
+        if refused == K:
+            return refused
+        t, P, V = t[ok], P[ok], V[ok]
+        state = np.tile(self._control_state, (t.size, 1))
+        has_rate = self._control_has_rate.copy()
+        omega = None
+        unknown = []
+        for k, name in enumerate(names):   # in order: a repeated name's last entry wins, as there
+            if name in CONTROL_JOINTS:
+                i = CONTROL_JOINTS.index(name)
+                if n_pos:
+                    state[:, i] = P[:, k]
+                if n_vel:
+                    state[:, 3 + i] = V[:, k]
+                    has_rate[i] = True
+            elif name == ROTOR_JOINT:
+                if n_vel:
+                    omega = V[:, k]
+            else:
+                unknown.append(name)
+        self._control_state, self._control_has_rate = state[-1].copy(), has_rate
+        self.controls.extend(t, state)
+        self._rate_flags.extend(t, np.tile(has_rate.astype(float), (t.size, 1)))
+        if omega is not None:
+            self.rotor_speed.extend(t, omega[:, None])
+        self.health.unknown_joints.update(unknown)
+        return refused
+
     def hold_inputs(self) -> None:
         """Let the input buffers grow (inputs fed ahead of `advance_many`); `trim_inputs` bounds them."""
         for sg in self._signals():

@@ -115,3 +115,38 @@ def test_gravity_from_the_odometry_quaternion_is_the_seeds_eq_42():
     row = pl.input_table(np.array([0]), 0)[0]
     a_minus_g = row[kernel.U_A:kernel.U_A + 3] - row[kernel.U_G:kernel.U_G + 3]
     assert np.allclose(a_minus_g, -gravity_components(theta_a, phi_a, pl.params["gravity"], i), atol=1e-12)
+
+
+def test_add_controls_many_equals_one_by_one():
+    """The evaluator's batched controls feeding leaves the pipeline exactly as add_controls one by
+    one does: the same held samples, control state, rate flags, refusals and unknown joints, with
+    NaNs, wrong lengths, messages without velocities or positions, unknown and repeated joints."""
+    rng = np.random.default_rng(3)
+    other = ["collective", "rotor", "tail_rotor", "collective"]
+    payloads, stamps = [], []
+    for k in range(300):
+        pos, vel = list(rng.uniform(-0.3, 0.3, 4)), list(rng.uniform(-1, 1, 3)) + [27.0 + rng.uniform(-1, 1)]
+        kind = (k // 7) % 6
+        names = other if kind == 4 else NAMES
+        if kind == 1:
+            vel = []
+        elif kind == 2:
+            pos = []
+        elif kind == 3 and k % 3 == 0:
+            pos[1] = math.nan
+        elif kind == 5 and k % 2:
+            vel = vel[:2]
+        payloads.append((names, pos, vel))
+        stamps.append(10 * NS + k * NS // 200)
+    a, b = Pipeline({}), Pipeline({})
+    a.hold_inputs()
+    b.hold_inputs()
+    refused_a = sum(not a.add("controls", t, p)[0] for t, p in zip(stamps, payloads))
+    refused_b = b.add_controls_many(np.array(stamps), payloads)
+    assert refused_a == refused_b > 0
+    for sa, sb in ((a.controls, b.controls), (a._rate_flags, b._rate_flags), (a.rotor_speed, b.rotor_speed)):
+        assert sa.stamps == sb.stamps and len(sa.stamps) > 0
+        assert np.array_equal(np.array(sa.values), np.array(sb.values))
+    assert np.array_equal(a._control_state, b._control_state)
+    assert np.array_equal(a._control_has_rate, b._control_has_rate)
+    assert a.health.dropped == b.health.dropped and a.health.unknown_joints == b.health.unknown_joints == {"tail_rotor"}
