@@ -250,6 +250,8 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
         progress.close()
     if not streams:
         raise EvalError(f"no messages on the input topics ({', '.join(summary.topics.values())}) in {_names(paths)}")
+    # kinds in the order of their first message (ties: KIND_ORDER), the order they are fed in
+    streams = dict(sorted(streams.items(), key=lambda kv: (int(kv[1]["t"][0]), KIND_ORDER[kv[0]])))
     return Inputs(streams, min(int(s["t"][0]) for s in streams.values()), max(int(s["t"][-1]) for s in streams.values()))
 
 
