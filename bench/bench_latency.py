@@ -52,6 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument("--collective", type=float, default=0.32)
     ap.add_argument("--controls-rate", type=float, default=None,
                     help="controls rate, Hz (default: --rate; a slower topic completes instants later)")
+    ap.add_argument("--dump", metavar="FILE.npy", help="save (stamp ns, completing publish s, arrival s) per output")
     args = ap.parse_args(argv)
 
     os.environ.setdefault("ROS_DOMAIN_ID", "65")
@@ -173,13 +174,16 @@ def main(argv=None) -> int:
     i_pub = np.array([p for _, p in inputs])
     c_st = np.array([s for s, _ in ctl_inputs], dtype=np.int64)
     c_pub = np.array([p for _, p in ctl_inputs])
-    comp = []
+    comp, rows = [], []
     for s_k, r_k in zip(o_stamp, o_arr):
         a = np.searchsorted(i_st, s_k, side="left")
         b = np.searchsorted(c_st, s_k, side="left")
         if a < len(i_st) and b < len(c_st) and a > 0:   # an output inside the measured window
             comp.append(r_k - max(i_pub[a], c_pub[b]))
+            rows.append((s_k, max(i_pub[a], c_pub[b]), r_k))
     comp = np.array(comp) * 1e3
+    if args.dump:
+        np.save(args.dump, np.array(rows, dtype=float))
     delay = (o_arr - o_stamp / 1e9) * 1e3
     n_out = int(np.sum(o_stamp / 1e9 <= o_stamp[0] / 1e9 + span)) if len(out) else 0
 

@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import array
 import collections
-import math
 import threading
 import time
 from typing import Any
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -136,6 +136,8 @@ class RotorDynamicsNode(Node):
         self._newest: dict[str, int] = {}       # newest stamp per input topic (ns)
         self._heard: dict[str, int] = {}        # ROS time of the last message per input topic (ns)
         self._t_last: int | None = None
+        self._next_key: tuple | None = None     # (_t_last, rate) of the cached _next_t
+        self._next_t = 0
         self.triggered = 0                      # output instants processed by the input trigger
 
         for p in SCHEMA:
@@ -172,6 +174,8 @@ class RotorDynamicsNode(Node):
         self.wrench_pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
         self.states_pub = self.create_publisher(JointState, "blade_states", 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._wrench_msg = WrenchStamped()
+        self._states_msg = JointState()
 
         self._rate = self.pipeline.params["publish_rate"]
         self.timer = self.create_timer(1.0 / self._rate, self._on_timer)
@@ -268,19 +272,30 @@ class RotorDynamicsNode(Node):
         if t_ns > self._newest.get(kind, -1):
             self._newest[kind] = t_ns
         self._heard[kind] = now
-        if self._t_last is None:
-            return
-        target = min(now, self._complete_until(now))
-        rate = self._rate
-        k_first = grid_index(self._t_last, rate) + 1
-        if grid_time(k_first, rate) > target or grid_index(target, rate) - k_first + 1 > MAX_PENDING:
-            return
         if not self._step_lock.acquire(blocking=False):
-            return   # the timer is stepping; it will publish these instants
+            return   # the timer is stepping; it drains the inbox and publishes these instants
         try:
-            self.triggered += len(self.step_to(now, until_ns=target))
+            if self._t_last is not None:
+                target = min(now, self._complete_until(now))
+                if self._next_instant() <= target:
+                    rate = self._rate
+                    if grid_index(target, rate) - grid_index(self._t_last, rate) <= MAX_PENDING:
+                        self.triggered += len(self.step_to(now, until_ns=target))
+                        return
+            # Feed the pipeline now (same messages, same order as a drain in step_to), so that the
+            # step of the completing message only adds that one.
+            self._drain_inbox()
         finally:
             self._step_lock.release()
+
+    def _next_instant(self) -> int:
+        """The first grid instant after the last processed one (ns), cached: grid_index and
+        grid_time use Fractions, too slow for every input message."""
+        key = (self._t_last, self._rate)
+        if key != self._next_key:
+            self._next_key = key
+            self._next_t = grid_time(grid_index(self._t_last, self._rate) + 1, self._rate)
+        return self._next_t
 
     def _complete_until(self, now: int) -> int:
         """Every input topic heard from within input_timeout has delivered a message stamped at or
@@ -411,26 +426,29 @@ class RotorDynamicsNode(Node):
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
             self.get_logger().error(f"integration: {self._last_error}")
-        if not (all(math.isfinite(x) for x in out.force) and all(math.isfinite(x) for x in out.moment)
-                and all(math.isfinite(x) for x in out.positions) and all(math.isfinite(x) for x in out.velocities)):
+        if not (np.isfinite(out.force).all() and np.isfinite(out.moment).all()
+                and np.isfinite(out.positions).all() and np.isfinite(out.velocities).all()):
             self._last_error = "non-finite output not published"
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
             self.get_logger().error("integration: non-finite output not published",
                                     throttle_duration_sec=WARN_THROTTLE)
             return
-        w = WrenchStamped()
+        # hub_wrench first (the latency-critical output), blade_states after; both messages are
+        # reused (publish serializes them at once), which saves building them every time.
+        w = self._wrench_msg
         ns_to_stamp(out.stamp_ns, w.header.stamp)
         w.header.frame_id = self.pipeline.params["hub_frame_id"]
-        f, m = out.force, out.moment
-        w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = float(f[0]), float(f[1]), float(f[2])
-        w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = float(m[0]), float(m[1]), float(m[2])
-        js = JointState()
-        js.header.stamp = w.header.stamp
-        js.name = list(out.names)
-        js.position = [float(x) for x in out.positions]
-        js.velocity = [float(x) for x in out.velocities]
+        f, m = out.force.tolist(), out.moment.tolist()
+        force, torque = w.wrench.force, w.wrench.torque
+        force.x, force.y, force.z = f
+        torque.x, torque.y, torque.z = m
         self.wrench_pub.publish(w)
+        js = self._states_msg
+        ns_to_stamp(out.stamp_ns, js.header.stamp)
+        js.name = list(out.names)
+        js.position = array.array("d", np.asarray(out.positions, float).tobytes())   # the same doubles
+        js.velocity = array.array("d", np.asarray(out.velocities, float).tobytes())
         self.states_pub.publish(js)
         self.published += 1
         self._last_output = out
