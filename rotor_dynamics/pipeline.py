@@ -150,25 +150,13 @@ class Signal:
         """
         st, v = held if held is not None else self.arrays()
         times = np.asarray(times_ns, float)
-        K = times.size
-        cnt = np.searchsorted(st, limits_ns, side="right")
-        d = v.shape[1] if v.size else 1
+        limits = np.asarray(limits_ns, np.int64)
         if st.size < 2:
-            val = np.repeat(v[:1], K, 0) if st.size else np.zeros((K, d))
-            return val, np.zeros((K, d)), cnt
-        lo = np.maximum(cnt - self.maxlen, 0)
-        t = st.astype(float)
-        hi = np.maximum(cnt - 2, 0)
-        i = np.minimum(np.maximum(np.searchsorted(t, times, side="right") - 1, lo), hi)
-        slope = (v[1:] - v[:-1]) / ((t[1:] - t[:-1]) / NS)[:, None]
-        sl = slope[i]
-        frac = np.clip(times - t[i], 0.0, t[i + 1] - t[i]) / NS
-        val = v[i] + sl * frac[:, None]
-        one = cnt == 1
-        if np.any(one):
-            val[one] = v[0]
-            sl[one] = 0.0
-        return val, sl, cnt
+            cnt = np.searchsorted(st, limits, side="right")
+            d = v.shape[1] if v.size else 1
+            val = np.repeat(v[:1], times.size, 0) if st.size else np.zeros((times.size, d))
+            return val, np.zeros((times.size, d)), cnt
+        return kernel.interp_rows(st, v, times, limits, self.maxlen, float(NS))
 
 
 @dataclass

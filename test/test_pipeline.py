@@ -150,3 +150,29 @@ def test_add_controls_many_equals_one_by_one():
     assert np.array_equal(a._control_state, b._control_state)
     assert np.array_equal(a._control_has_rate, b._control_has_rate)
     assert a.health.dropped == b.health.dropped and a.health.unknown_joints == b.health.unknown_joints == {"tail_rotor"}
+
+
+def test_signal_sample_rows_equals_sample_per_row():
+    """Signal.sample_rows (compiled, one call for a block) gives, row by row, exactly the numbers
+    of Signal.sample with that row's causal limit: inside the samples, before the first, after
+    the last (held slope), with one sample, and with the `maxlen` window cutting in."""
+    from rotor_dynamics.pipeline import Signal
+    rng = np.random.default_rng(11)
+    sig = Signal(maxlen=5)
+    sig.capacity = None
+    stamps = np.cumsum(rng.integers(1, 4 * NS // 100, 40)) + NS
+    for t in stamps:
+        sig.add(int(t), rng.normal(size=3))
+    times = np.sort(rng.uniform(stamps[0] - NS // 10, stamps[-1] + NS // 10, 300))
+    limits = np.maximum(times.astype(np.int64), stamps[0]) + rng.integers(0, 3 * NS // 10, 300)  # window binds
+    limits[:10] = stamps[0]                 # one sample seen
+    limits = np.maximum.accumulate(limits)
+    val, sl, cnt = sig.sample_rows(times, limits)
+    checked = 0
+    for r in range(times.size):
+        got = sig.sample(times[r:r + 1], int(limits[r]))
+        assert cnt[r] == np.searchsorted(stamps, limits[r], side="right")
+        if got is not None:
+            assert np.array_equal(val[r], got[0][0]) and np.array_equal(sl[r], got[1][0]), r
+            checked += 1
+    assert checked > 250 and np.any(cnt == 1) and np.any(cnt > 5)

@@ -552,3 +552,35 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
         Y[b] = y
         evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], True, work)
     return Y, OUT, PITCH, codes
+
+
+@_njit
+def interp_rows(stamps, values, times, limits, maxlen, ns):
+    """`pipeline.Signal.sample_rows` for two or more samples, compiled (the same operations):
+    row r interpolates linearly among the samples stamped <= limits[r], of which the last
+    `maxlen`, at times[r] (ns as float), holding the last slope after them and the first value
+    before them; a single sample gives its value and slope 0. Returns (values, slopes per
+    second, count of samples <= the limit)."""
+    K, d, S = times.size, values.shape[1], stamps.size
+    val = np.empty((K, d))
+    sl = np.empty((K, d))
+    cnt = np.searchsorted(stamps, limits, side="right")
+    t = stamps.astype(np.float64)
+    pos = np.searchsorted(t, times, side="right")
+    for r in range(K):
+        c = cnt[r]
+        if c == 1:
+            for q in range(d):
+                val[r, q] = values[0, q]
+                sl[r, q] = 0.0
+            continue
+        i = min(max(pos[r] - 1, max(c - maxlen, 0)), max(c - 2, 0))
+        if i > S - 2:
+            i = S - 2
+        w = t[i + 1] - t[i]
+        frac = min(max(times[r] - t[i], 0.0), w) / ns
+        for q in range(d):
+            s = (values[i + 1, q] - values[i, q]) / (w / ns)
+            sl[r, q] = s
+            val[r, q] = values[i, q] + s * frac
+    return val, sl, cnt
