@@ -495,19 +495,22 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
     out = np.empty(NO)
     pitch = np.empty((2, N))
     work = np.empty((NW, elem.shape[1]))
+    # A bool known only at run time: a literal True/False would make numba compile `evaluate`
+    # once per value (and once more for the Python caller), each time ~6 s of cold start.
+    no_loads = n < 0
     y = y.copy()
     for step in range(n):
         u0, um, u1 = U[2 * step], U[2 * step + 1], U[2 * step + 2]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, False, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, False, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, False, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + dt * k3[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, False, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, no_loads, work)
         for i in range(m):
             y[i] = y[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         y[4 * N] = y[4 * N] % (2.0 * math.pi)
@@ -529,6 +532,7 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
     codes = np.zeros(B, np.int64)
     dy = np.empty(m)
     work = np.empty((NW, elem.shape[1]))
+    with_loads = B > 0   # run-time True (see `integrate`)
     for b in range(B):
         y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b], U[offs[b]:offs[b + 1]])
         code = 0
@@ -550,7 +554,7 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
             y[4 * N + 1] = inflow_ratio
         codes[b] = code
         Y[b] = y
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], True, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], with_loads, work)
     return Y, OUT, PITCH, codes
 
 
