@@ -423,19 +423,25 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
                 dD = qd * cd
                 work[W_D1, j] = dD * uT - dL * uP
                 work[W_L1, j] = dL * uT + dD * uP
+            # Σ over elements of D1, L1 and their moments in ρ and r/R: every blade sum below is a
+            # combination of these six (Q_β = −Σ D1 (X·J_β) + L1 (Z·J_β), J affine in ρ)
+            sD1x = 0.0
+            sL1x = 0.0
             for j in range(ne):
                 rho_e, xr = elem[E_RHO, j], elem[E_XR, j]
                 D1, L1 = work[W_D1, j], work[W_L1, j]
-                qb -= D1 * (xb0 + rho_e * xb1) + L1 * (zb0 + rho_e * zb1)
-                qz -= D1 * (xz0 + rho_e * xz1) + L1 * (zz0 + rho_e * zz1)
                 sD1 += D1
                 sL1 += L1
                 sD1r += rho_e * D1
                 sL1r += rho_e * L1
-                dT = D1 * X[2] + L1 * Z[2]
-                CT += dT
-                Cs += dT * xr * sk
-                Cc += dT * xr * ck
+                sD1x += xr * D1
+                sL1x += xr * L1
+            qb -= xb0 * sD1 + xb1 * sD1r + zb0 * sL1 + zb1 * sL1r
+            qz -= xz0 * sD1 + xz1 * sD1r + zz0 * sL1 + zz1 * sL1r
+            CT += X[2] * sD1 + Z[2] * sL1
+            dTx = X[2] * sD1x + Z[2] * sL1x
+            Cs += dTx * sk
+            Cc += dTx * ck
             fk = (-sD1 * X[0] - sL1 * Z[0], -sD1 * X[1] - sL1 * Z[1], -sD1 * X[2] - sL1 * Z[2])
             fr = (-sD1r * X[0] - sL1r * Z[0], -sD1r * X[1] - sL1r * Z[1], -sD1r * X[2] - sL1r * Z[2])
             mk = _add(_cross(o, fk), _cross(u_, fr))   # Σ (o + ρu) × f
