@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -70,14 +71,23 @@ def make_demo_bag(tmp: Path) -> Path:
     return tmp / "demo" / "uh60_flight"
 
 
+CPU = {}   # run_cli's last CPU time (user + sys of the child), by bag
+
+
 def run_cli(bag: Path, out: Path, env=None) -> float:
+    """Wall time of the evaluator command on bag; its CPU time goes to CPU[bag] (on a loaded
+    machine wall time includes waiting for a core, CPU time does not)."""
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir()
     cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(bag), "-o", str(out / "out"),
            "--params", str(ROOT / "config" / "uh60.yaml"), "--csv", str(out / "out.csv"), "--quiet"]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(cmd, check=True, env=env)
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU[bag] = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return wall
 
 
 def in_process(bag: Path, out: Path) -> dict[str, float]:
@@ -166,16 +176,20 @@ def main(argv=None) -> int:
         truncate_bag(long_bag, short_bag, args.short)
         d_long, d_short = bag_span(long_bag), bag_span(short_bag)
         run_cli(short_bag, tmp / "o")   # warm the caches (numba, page cache)
-        tl, tsh = [], []
+        tl, tsh, cl, csh = [], [], [], []
         for _ in range(args.repeats):
             tl.append(run_cli(long_bag, tmp / "o"))
+            cl.append(CPU[long_bag])
             tsh.append(run_cli(short_bag, tmp / "o"))
+            csh.append(CPU[short_bag])
         Tl, Ts = statistics.median(tl), statistics.median(tsh)
         cost = (Tl - Ts) / (d_long - d_short)
+        cpu_cost = (statistics.median(cl) - statistics.median(csh)) / (d_long - d_short)
         print("\nrotor-dynamics-eval --params config/uh60.yaml --csv (4 blades x 20 elements, Pitt-Peters, RK4 at 5 deg)")
         print(f"  long  bag {d_long:6.2f} s simulated: {Tl:6.3f} s wall (median of {args.repeats})")
         print(f"  short bag {d_short:6.2f} s simulated: {Ts:6.3f} s wall")
         print(f"  => {cost * 1e3:.2f} ms wall per simulated second = {1 / cost:.0f}x real time (target >= 100x, <= 10 ms)")
+        print(f"     ({cpu_cost * 1e3:.2f} ms CPU, user + sys, per simulated second = {1 / cpu_cost:.0f}x)")
         warm = Ts - d_short * cost
         print(f"  start-up (intercept), warm numba cache: {warm:.2f} s")
         if not args.no_cold:
