@@ -135,6 +135,21 @@ def _atan(x):
 
 
 @_njit
+def _bisect(a, x, right):
+    """np.searchsorted(a, x, "right" if right else "left") for a sorted a (x not NaN; for NaN the
+    callers' results are NaN either way). Hand-written: numba's searchsorted costs seconds of
+    compile time at every cold start."""
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if (a[mid] <= x) if right else (a[mid] < x):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_njit
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -170,7 +185,7 @@ def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct
     # airfoil.TableAirfoil: bilinear, periodic α, clamped Mach
     al = _wrap(alpha)
     na = t_alpha.size
-    ia = np.searchsorted(t_alpha, al) - 1
+    ia = _bisect(t_alpha, al, False) - 1
     ia = min(max(ia, 0), na - 2)
     ta = (al - t_alpha[ia]) / (t_alpha[ia + 1] - t_alpha[ia])
     nm = t_mach.size
@@ -178,7 +193,7 @@ def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct
         k0, k1, tm = 0, 0, 0.0
     else:
         m = min(max(mach, t_mach[0]), t_mach[nm - 1])
-        k0 = min(max(np.searchsorted(t_mach, m) - 1, 0), nm - 2)
+        k0 = min(max(_bisect(t_mach, m, False) - 1, 0), nm - 2)
         k1 = k0 + 1
         tm = (m - t_mach[k0]) / (t_mach[k1] - t_mach[k0])
     lo = t_cl[k0, ia] * (1 - ta) + t_cl[k0, ia + 1] * ta
@@ -574,17 +589,16 @@ def interp_rows(stamps, values, times, limits, maxlen, ns):
     K, d, S = times.size, values.shape[1], stamps.size
     val = np.empty((K, d))
     sl = np.empty((K, d))
-    cnt = np.searchsorted(stamps, limits, side="right")
+    cnt = np.empty(K, np.int64)
     t = stamps.astype(np.float64)
-    pos = np.searchsorted(t, times, side="right")
     for r in range(K):
-        c = cnt[r]
+        c = cnt[r] = _bisect(stamps, limits[r], True)
         if c == 1:
             for q in range(d):
                 val[r, q] = values[0, q]
                 sl[r, q] = 0.0
             continue
-        i = min(max(pos[r] - 1, max(c - maxlen, 0)), max(c - 2, 0))
+        i = min(max(_bisect(t, times[r], True) - 1, max(c - maxlen, 0)), max(c - 2, 0))
         if i > S - 2:
             i = S - 2
         w = t[i + 1] - t[i]
