@@ -43,6 +43,7 @@ NO = 17
 # fraction, twist, its sine and cosine, r/R, ½ ρ_air c Δr
 E_R, E_RHO, E_WIDTH, E_LIFTING, E_TWIST, E_SIN_TWIST, E_COS_TWIST, E_XR, E_QW = range(9)
 NE = 9
+PAD = 8   # element columns padded to a multiple of this (8 doubles: one AVX-512 register)
 W_UT, W_UP, W_ALPHA, W_D1, W_L1 = range(5)  # rows of evaluate's scratch, per element
 NW = 5
 
@@ -255,7 +256,8 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
     lam0, lam1, lam2 = y[4 * N + 1], y[4 * N + 2], y[4 * N + 3]
     rho_air = cfg[C_RHO]
     aero = rho_air > 0.0 and Om != 0.0
-    ne = elem.shape[1]
+    ne = icfg[4]             # elements; elem has ne_pad >= ne columns (Rotor._kernel_arrays)
+    ne_pad = elem.shape[1]
     mo, So, Io = cfg[C_MO], cfg[C_SO], cfg[C_IO]
     mi, Si, Ii = cfg[C_MI], cfg[C_SI], cfg[C_II]
     F = (0.0, 0.0, 0.0)
@@ -399,7 +401,7 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
             # _airfoil; (3) the sums, in element order. (One fused loop with libm calls spilled
             # its ~20 live values at every call.)
             lc = lam1 * sk + lam2 * ck
-            for j in range(ne):
+            for j in range(ne_pad):
                 li = OmR * (lam0 + elem[E_XR, j] * lc)
                 uT = T0 + elem[E_RHO, j] * T1 - li * X[2]
                 uP = P0 + elem[E_RHO, j] * P1 - li * Z[2]

@@ -126,14 +126,20 @@ class Rotor:
         cfg[K.C_TIPB2] = p["tip_loss_factor"] ** 2
         table = isinstance(self.airfoil, TableAirfoil)
         self._cfg = cfg
-        self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
-                               K.INFLOW_CODES[p["inflow_model"]]], dtype=np.int64)
         el = self.elem
-        rows = np.empty((K.NE, el.r.size))  # layout kernel.E_*
-        rows[K.E_R], rows[K.E_RHO], rows[K.E_WIDTH], rows[K.E_LIFTING], rows[K.E_TWIST] = el.r, el.rho, el.width, el.lifting, el.twist
-        rows[K.E_SIN_TWIST], rows[K.E_COS_TWIST] = np.sin(el.twist), np.cos(el.twist)
-        rows[K.E_XR] = el.r / self.R
-        rows[K.E_QW] = (0.5 * p["air_density"] * p["chord"]) * el.width
+        n = el.r.size
+        self._icfg = np.array([K.SEQ_CODES[self.sequence], self.N, 1 if table else 0,
+                               K.INFLOW_CODES[p["inflow_model"]], n], dtype=np.int64)
+        # Columns padded to a multiple of K.PAD with copies of the tip element of zero weight: the
+        # vectorized element pass then has no scalar remainder; the other passes stop at n.
+        rows = np.empty((K.NE, -(-n // K.PAD) * K.PAD))  # layout kernel.E_*
+        rows[K.E_R, :n], rows[K.E_RHO, :n], rows[K.E_WIDTH, :n] = el.r, el.rho, el.width
+        rows[K.E_LIFTING, :n], rows[K.E_TWIST, :n] = el.lifting, el.twist
+        rows[K.E_SIN_TWIST, :n], rows[K.E_COS_TWIST, :n] = np.sin(el.twist), np.cos(el.twist)
+        rows[K.E_XR, :n] = el.r / self.R
+        rows[K.E_QW, :n] = (0.5 * p["air_density"] * p["chord"]) * el.width
+        rows[:, n:] = rows[:, n - 1:n]
+        rows[K.E_WIDTH, n:] = rows[K.E_LIFTING, n:] = rows[K.E_QW, n:] = 0.0
         self._elem = rows
         if table:
             af = self.airfoil
