@@ -491,17 +491,11 @@ def _table(res, N: int) -> np.ndarray:
 
 
 def write_csv(path: Path, columns: list[str], table: np.ndarray, stamps: np.ndarray) -> None:
-    """stamp_ns, the exact decimal seconds, then every number as repr(float)."""
-    ts = stamps.tolist()
-    heads = [f"{t},{t // NS}.{t % NS:09d}," for t in ts]
-    if ts and table.shape[1] > 2:
-        # str() of the nested list reprs every float in C ("[[a, b], [c, d]]"); a float's repr has
-        # no ", " or "]", so the rows are exactly ",".join(map(repr, row)), much faster
-        rows = str(table[:, 2:].tolist())[2:-2].replace(", ", ",").split("],[")
-    else:
-        rows = [",".join(map(repr, row)) for row in table[:, 2:].tolist()]
+    lines = [",".join(columns)]
+    for t, row in zip(stamps.tolist(), table[:, 2:].tolist()):
+        lines.append(f"{t},{t // NS}.{t % NS:09d}," + ",".join(map(repr, row)))
     with open(path, "w", newline="") as fh:
-        fh.write("\n".join([",".join(columns), *map(str.__add__, heads, rows)]) + "\n")
+        fh.write("\n".join(lines) + "\n")
 
 
 # -- outputs -----------------------------------------------------------------------------
