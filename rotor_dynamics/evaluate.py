@@ -240,9 +240,9 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
         except Exception as exc:  # noqa: BLE001 - a truncated or corrupt storage file
             raise EvalError(f"cannot read bag {_names(paths)}: {_one_line(exc)}") from None
         streams = {}
-        for kind, recs in lists.items():
+        for kind, recs in lists.items():   # ROS 1 bags (AnyReader reads them too) are not CDR: rosbags alone
             st = _decode_stream(kind, [r[2] for r in recs], [r[1] for r in recs],
-                                lambda raw, k=kind: reader.deserialize(raw, INPUT_TYPES[k]), summary)
+                                lambda raw, k=kind: reader.deserialize(raw, INPUT_TYPES[k]), summary, direct=reader.is2)
             if st is not None:
                 streams[kind] = st
     finally:
@@ -355,13 +355,13 @@ def _fast(kind: str, raw):
     return t, (names, list(vals[0]), list(vals[1]))
 
 
-def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Summary) -> dict | None:
+def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Summary, direct: bool = True) -> dict | None:
     """One kind's messages decoded and sorted by stamp (ties: recording order), see `Inputs`.
 
     Messages of one length whose bytes outside the stamp and the float64 arrays equal those of a
     message `_parse` accepts have its layout: their numbers are read for all at once with numpy.
-    Any other message is read alone (`_fast`, else rosbags); one that neither decodes is counted
-    undecodable and dropped."""
+    Any other message is read alone (`_fast`, else rosbags; only rosbags unless `direct`); one that
+    neither decodes is counted undecodable and dropped."""
     n = len(raws)
     if not n:
         return None
@@ -371,7 +371,7 @@ def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Sum
     fields = None if ctl else [np.empty((n, w)) for w in _WIDTHS[kind]]
     payload = [None] * n if ctl else None
     lens = np.fromiter(map(len, raws), np.int64, n)
-    for L in np.unique(lens).tolist():
+    for L in np.unique(lens).tolist() if direct else ():
         todo = np.flatnonzero(lens == L)
         if todo.size < 8:
             continue
@@ -414,6 +414,8 @@ def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Sum
     for i in np.flatnonzero(~done).tolist():
         try:
             try:   # a direct CDR read of the few fields used; rosbags decides anything unusual
+                if not direct:
+                    raise ValueError("not CDR")
                 ti, p = _fast(kind, raws[i])
             except Exception:  # noqa: BLE001
                 ti, p = _decode(kind, deserialize(raws[i]))
