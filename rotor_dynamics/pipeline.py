@@ -66,6 +66,9 @@ def grid_index(t_ns: int, rate: float) -> int:
     return k
 
 
+_MIN = np.minimum.reduce   # ndarray.min without its Python wrapper
+
+
 class Signal:
     """A time series of vector samples (stamp ns, value) with causal linear interpolation."""
 
@@ -116,26 +119,30 @@ class Signal:
         Linear between samples; before the first sample its value; after the last one the last
         value, with the slope of the last interval (zero with a single sample).
         """
-        n = bisect.bisect_right(self.stamps, limit_ns)
+        stamps = self.stamps
+        n = bisect.bisect_right(stamps, limit_ns)
         if n == 0:
             return None
         lo = max(0, n - self.maxlen)   # 0 unless more than maxlen samples are held
         times = np.asarray(times_ns, float)
         # Only the samples from the one at or before the earliest time on are used (and at least
         # the last two, for the held slope): the same numbers from a much smaller array.
-        first = bisect.bisect_right(self.stamps, float(times.min())) - 1 if times.size else lo
+        first = bisect.bisect_right(stamps, float(_MIN(times))) - 1 if times.size else lo
         lo = max(lo, min(first, n - 2))
-        t = np.asarray(self.stamps[lo:n], float)
-        v = np.asarray(self.values[lo:n], float)
+        t = np.array(stamps[lo:n], float)
+        vals = self.values[lo:n]
+        v = np.concatenate(vals).reshape(len(vals), -1).astype(float, copy=False)   # = np.array(vals)
         n -= lo
         if n == 1:
             return np.repeat(v, times.size, 0), np.zeros((times.size, v.shape[1]))
-        i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, n - 2)
+        # np.minimum/np.maximum: the same numbers as np.clip (no NaN here) without its wrapper cost
+        i = np.searchsorted(t, times, side="right") - 1
+        np.minimum(np.maximum(i, 0, out=i), n - 2, out=i)
         slope = (v[1:] - v[:-1]) / ((t[1:] - t[:-1]) / NS)[:, None]
         sl = slope[i]
-        frac = np.clip(times - t[i], 0.0, t[i + 1] - t[i]) / NS
-        val = v[i] + sl * frac[:, None]
-        return val, sl
+        ti = t[i]
+        frac = np.minimum(np.maximum(times - ti, 0.0), t[i + 1] - ti) / NS
+        return v[i] + sl * frac[:, None], sl
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(stamps int64 (S,), values (S, d)) of the held samples."""
@@ -687,11 +694,11 @@ class Pipeline:
     def _checked(self, y: np.ndarray, u_row: np.ndarray) -> np.ndarray:
         """y, or the equilibrium at u_row if y is not finite or not physical (an ERROR)."""
         N = self.rotor.N
-        if not np.all(np.isfinite(y)):
+        if not np.isfinite(y).all():
             code = 1
-        elif np.max(np.abs(y[:2 * N])) > MAX_ANGLE:
+        elif np.abs(y[:2 * N]).max() > MAX_ANGLE:
             code = 2
-        elif np.max(np.abs(y[2 * N:4 * N])) > MAX_RATE:
+        elif np.abs(y[2 * N:4 * N]).max() > MAX_RATE:
             code = 3
         else:
             return y
