@@ -443,12 +443,6 @@ def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary: Sum
     return {"t": t[order], "fields": [f[order] for f in fields]}
 
 
-def _feed(pipeline, kind: str, t: int, payload: tuple, summary: Summary) -> None:
-    ok, _ = pipeline.add(kind, t, payload)
-    if not ok:
-        summary.skipped[kind] += 1
-
-
 # -- the table (CSV and plot) ---------------------------------------------------------------
 def table_columns(num_blades: int) -> list[str]:
     cols = ["stamp_ns", "time", "fx", "fy", "fz", "mx", "my", "mz", "thrust", "torque", "power",
@@ -694,7 +688,7 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
     ptr = {k: 0 for k in streams}
 
     def feed_until(limit: int) -> None:
-        """Every message stamped <= limit not fed yet, in stamp order per topic (as `_feed`)."""
+        """Every message stamped <= limit not fed yet, in stamp order per topic."""
         for kind, st in streams.items():
             a = ptr[kind]
             b = int(np.searchsorted(st["t"], limit, side="right"))
@@ -702,8 +696,7 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
                 continue
             ptr[kind] = b
             if kind == "controls":
-                for j in range(a, b):
-                    _feed(pipeline, kind, int(st["t"][j]), st["payload"][j], summary)
+                summary.skipped[kind] += pipeline.add_controls_many(st["t"][a:b], st["payload"][a:b])
             else:
                 summary.skipped[kind] += pipeline.add_many(kind, st["t"][a:b], *(f[a:b] for f in st["fields"]))
 
