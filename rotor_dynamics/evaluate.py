@@ -20,6 +20,7 @@ bad command-line usage, 130 on Ctrl-C).
 from __future__ import annotations
 
 import argparse
+import heapq
 import importlib.util
 import os
 import shutil
@@ -184,6 +185,22 @@ def _open_reader(paths: Sequence[Path], ts):
     return reader
 
 
+def _bag_order_messages(reader, conns):
+    """`reader.messages(connections=conns)` with equal bag times in the order the bags were given:
+    AnyReader orders its bags there by memory address, so a tie across bags (the same topic at
+    the same bag time, e.g. overlapping parts) could be fed either way round from run to run."""
+    owners = []   # as AnyReader.messages: each connection's owner reads its own; here in bag order
+    for c in reader.connections:
+        if not any(c.owner is o for o in owners):
+            owners.append(c.owner)
+    gens = []
+    for owner in owners:
+        mine = [c for c in conns if c.owner is owner]
+        if mine:
+            gens.append(owner.messages(connections=mine))
+    return heapq.merge(*gens, key=lambda rec: rec[1])
+
+
 def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: set[str],
                 summary: Summary, progress: Progress) -> Inputs:
     """Check and decode the input topics of all bags (see the module docstring for the rules)."""
@@ -226,13 +243,14 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
         summary.topics = {k: topics[k] for k in wanted}
         conns = [c for cs in wanted.values() for c in cs]
         total = sum(c.msgcount for c in conns)
-        # only collect here (per kind, in recording order); decoding is per kind, vectorized
+        # only collect here (per kind, in recording order); decoding is per kind, vectorized.
+        # By topic: connection ids repeat across bags
         lists = {k: [] for k in wanted}
-        dest = {c.id: lists[k].append for k, cs in wanted.items() for c in cs}
+        dest = {topics[k]: lists[k].append for k in wanted}
         seq = 0
         try:
-            for rec in reader.messages(connections=conns):
-                dest[rec[0].id](rec)
+            for rec in _bag_order_messages(reader, conns):
+                dest[rec[0].topic](rec)
                 seq += 1
                 if not seq & 1023:
                     progress.update("reading", seq, total)

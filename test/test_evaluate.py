@@ -538,3 +538,34 @@ def test_vectorized_decode_equals_rosbags(kind):
     else:
         for j, f in enumerate(got["fields"]):
             assert f.tobytes() == _bits([e[2][j] for e in want])
+
+
+def test_ties_across_bags_follow_the_order_of_the_bags(tmp_path):
+    """Overlapping parts with the same stamps and bag times but other values: the later bag's
+    message is the later one (newest wins), as in one bag written in that order, every run."""
+    def recs(part):
+        out = []
+        for i in range(26):
+            t = T0 + i * 20_000_000
+            th0 = 0.3 + 0.05 * part if 10 <= i <= 15 else 0.3
+            out += [("odom", t, odom_msg(t)), ("imu", t, imu_msg(t)), ("controls", t, controls_msg(t, th0=th0))]
+        return out
+
+    def write(path, parts, storage):
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu", "controls": "sensor_msgs/msg/JointState"}
+        with Writer(path, version=9, storage_plugin=plugin) as w:
+            conns = {k: w.add_connection(f"/{k}", types[k], typestore=TS) for k in types}
+            rows = sorted(((t, j, k, m) for j, p in enumerate(parts) for k, t, m in recs(p)), key=lambda r: (r[0], r[1]))
+            for t, _, k, m in rows:
+                w.write(conns[k], t, TS.serialize_cdr(m, types[k]))
+        return path
+
+    a, b = write(tmp_path / "a", [0], "sqlite3"), write(tmp_path / "b", [1], "mcap")
+    params = load_parameters(["uh60"], FAST_OVERRIDES)
+    for order, parts in (((a, b), [0, 1]), ((b, a), [1, 0])):
+        one = write(tmp_path / f"one{parts}", parts, "sqlite3")
+        tabs = [ev.evaluate_bags(bags, tmp_path / f"o{parts}{n}", params).table
+                for n, bags in enumerate([order, [one]])]
+        assert np.array_equal(tabs[0], tabs[1])
+    assert not np.array_equal(tabs[0], ev.evaluate_bags([a, b], tmp_path / "ab", params).table)
