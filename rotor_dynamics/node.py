@@ -3,8 +3,10 @@
 A thin adapter around `rotor_dynamics.pipeline.Pipeline`, the input-to-step pipeline shared with
 the offline evaluator:
 
-- Subscription callbacks only convert a message to plain numbers (header stamp in integer ns)
-  and queue it; they never touch the physics and never raise.
+- Subscription callbacks convert a message to plain numbers (header stamp in integer ns) and
+  queue it; when no step is running they also feed the queue into the pipeline (inputs only,
+  in arrival order, as a step would), so the step that completes an instant adds one message.
+  They never integrate and never raise.
 - A timer at `publish_rate`, in ROS time (so `use_sim_time` with `/clock` works), drains the
   queue into the pipeline and then processes every output instant of the absolute grid
   t_k = k / publish_rate (integer ns, `pipeline.grid_time`) that is <= now and after the last
@@ -165,7 +167,7 @@ class RotorDynamicsNode(Node):
         self._last_output = None
 
         sensors = MutuallyExclusiveCallbackGroup()   # inputs may run while the timer computes
-        # (with a multi-threaded executor; callbacks only queue, the timer drains the queue)
+        # (with a multi-threaded executor; a callback that finds a step running only queues)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=sensors)
         self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data, callback_group=sensors)
