@@ -129,20 +129,12 @@ class Signal:
         # the last two, for the held slope): the same numbers from a much smaller array.
         first = bisect.bisect_right(stamps, float(_MIN(times))) - 1 if times.size else lo
         lo = max(lo, min(first, n - 2))
-        t = np.array(stamps[lo:n], float)
+        t = np.array(stamps[lo:n], np.int64)
         vals = self.values[lo:n]
         v = np.concatenate(vals).reshape(len(vals), -1).astype(float, copy=False)   # = np.array(vals)
-        n -= lo
-        if n == 1:
-            return np.repeat(v, times.size, 0), np.zeros((times.size, v.shape[1]))
-        # np.minimum/np.maximum: the same numbers as np.clip (no NaN here) without its wrapper cost
-        i = np.searchsorted(t, times, side="right") - 1
-        np.minimum(np.maximum(i, 0, out=i), n - 2, out=i)
-        slope = (v[1:] - v[:-1]) / ((t[1:] - t[:-1]) / NS)[:, None]
-        sl = slope[i]
-        ti = t[i]
-        frac = np.minimum(np.maximum(times - ti, 0.0), t[i + 1] - ti) / NS
-        return v[i] + sl * frac[:, None], sl
+        # the window holds only samples <= limit_ns, at most maxlen: every row sees all of them
+        val, sl, _ = kernel.interp_rows(t, v, times, np.full(times.size, t[-1]), self.maxlen, float(NS))
+        return val, sl
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(stamps int64 (S,), values (S, d)) of the held samples."""

@@ -153,9 +153,10 @@ def test_add_controls_many_equals_one_by_one():
 
 
 def test_signal_sample_rows_equals_sample_per_row():
-    """Signal.sample_rows (compiled, one call for a block) gives, row by row, exactly the numbers
-    of Signal.sample with that row's causal limit: inside the samples, before the first, after
-    the last (held slope), with one sample, and with the `maxlen` window cutting in."""
+    """Signal.sample_rows (one compiled call for a block) and Signal.sample (one limit, the node's
+    path) give, row by row, exactly the numbers of the rule written out in numpy: inside the
+    samples, before the first, after the last (held slope), with one sample, and with the
+    `maxlen` window cutting in."""
     from rotor_dynamics.pipeline import Signal
     rng = np.random.default_rng(11)
     sig = Signal(maxlen=5)
@@ -168,11 +169,25 @@ def test_signal_sample_rows_equals_sample_per_row():
     limits[:10] = stamps[0]                 # one sample seen
     limits = np.maximum.accumulate(limits)
     val, sl, cnt = sig.sample_rows(times, limits)
+    held_t, held_v = np.array(sig.stamps), np.array(sig.values)
+
+    def reference(time, limit):
+        """The documented rule in plain numpy, one row: the last maxlen samples <= limit."""
+        n = np.searchsorted(held_t, limit, side="right")
+        ts, vs = held_t[max(0, n - 5):n].astype(float), held_v[max(0, n - 5):n]
+        if ts.size == 1:
+            return vs[0], np.zeros(3)
+        i = min(max(np.searchsorted(ts, time, side="right") - 1, 0), ts.size - 2)
+        slope = (vs[i + 1] - vs[i]) / ((ts[i + 1] - ts[i]) / NS)
+        return vs[i] + slope * (min(max(time - ts[i], 0.0), ts[i + 1] - ts[i]) / NS), slope
+
     checked = 0
     for r in range(times.size):
         got = sig.sample(times[r:r + 1], int(limits[r]))
         assert cnt[r] == np.searchsorted(stamps, limits[r], side="right")
         if got is not None:
+            want = reference(times[r], limits[r])
             assert np.array_equal(val[r], got[0][0]) and np.array_equal(sl[r], got[1][0]), r
+            assert np.array_equal(got[0][0], want[0]) and np.array_equal(got[1][0], want[1]), r
             checked += 1
     assert checked > 250 and np.any(cnt == 1) and np.any(cnt > 5)
