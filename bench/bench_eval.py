@@ -15,7 +15,7 @@ side by side (run by hand, not a test; docs/performance.md has the figures).
   typestore, first-call dispatch), warm (numba cache present) and cold (NUMBA_CACHE_DIR pointing
   at an empty directory: every kernel compiled, as on a fresh install).
 * **Kernel**: `kernel.integrate` per RK4 step (4 right-hand sides) for 2-7 blades x 10-80
-  elements, and per blade-element evaluation.
+  elements, and per blade-element evaluation (minimum over at least 15 batches of 309 steps).
 * **JSBSim** (PyPI jsbsim) flying its ah1s (FGRotor, quasi-steady) for the long bag's simulated
   time at its default 120 Hz: cost per simulated second and the ratio.
 
@@ -122,11 +122,11 @@ def kernel_table(repeats: int) -> None:
             dt = r.time_step(27.0)
             r.integrate(y, dt, n, U)
             ts = []
-            for _ in range(repeats):
+            for _ in range(max(repeats, 15)):
                 t = time.perf_counter()
                 r.integrate(y, dt, n, U)
                 ts.append((time.perf_counter() - t) / n)
-            step = statistics.median(ts)
+            step = min(ts)   # a micro-benchmark: the least disturbed batch
             cells.append(f"{step * 1e6:10.1f} [{step / (4 * nb * ne) * 1e9:5.1f}]")
         print(f"{nb:6d} " + "".join(f"{c:>21s}" for c in cells))
 

@@ -23,6 +23,8 @@ Definitions (all times in the test process, system clock):
   the wait for the next grid instant k/publish_rate and for the slowest topic to pass it.
 - **output delay** of output k: r_k - s_k, the time from the output instant to its arrival.
 
+--floor measures bench/latency_floor_node.py instead: the same topics, QoS, completion rule and
+executor with no physics, i.e. the latency Python rclpy and DDS alone give on this machine.
 ROTOR_DYNAMICS_NODE=/path/to/executable benchmarks another build of the node (e.g. the one in a
 colcon install/ tree). The first --warmup seconds are discarded. Prints count, p50, p99 and max of both, the achieved
 output rate and the node's real-time factor from /diagnostics.
@@ -53,6 +55,8 @@ def main(argv=None) -> int:
     ap.add_argument("--controls-rate", type=float, default=None,
                     help="controls rate, Hz (default: --rate; a slower topic completes instants later)")
     ap.add_argument("--dump", metavar="FILE.npy", help="save (stamp ns, completing publish s, arrival s) per output")
+    ap.add_argument("--floor", action="store_true",
+                    help="measure bench/latency_floor_node.py (same trigger rule, no physics) instead of the node")
     args = ap.parse_args(argv)
 
     os.environ.setdefault("ROS_DOMAIN_ID", "65")
@@ -65,8 +69,11 @@ def main(argv=None) -> int:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState
 
-    exe = Path(os.environ.get("ROTOR_DYNAMICS_NODE", Path(sys.executable).parent / "rotor_dynamics_node"))
-    cmd = [str(exe), "--ros-args", "--params-file", args.params_file]
+    if args.floor:   # the same trigger rule without the physics: what rclpy and DDS cost here
+        cmd = [sys.executable, str(Path(__file__).with_name("latency_floor_node.py"))]
+    else:
+        cmd = [str(Path(os.environ.get("ROTOR_DYNAMICS_NODE", Path(sys.executable).parent / "rotor_dynamics_node")))]
+    cmd += ["--ros-args", "--params-file", args.params_file]
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
