@@ -39,7 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 NS = 1_000_000_000
-DEMO_BAG = Path("/tmp/lead/demo1/uh60_flight")
+DEMO_BAG = ROOT / "demo_output" / "uh60_flight"   # make demo
 
 
 def bag_span(path: Path) -> float:

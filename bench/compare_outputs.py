@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """No change in results: the evaluator's CSV against a reference CSV, every number to 1e-12 relative.
 
-    cd /work/main && .venv/bin/python bench/compare_outputs.py [--reference /tmp/lead/demo1/uh60_rotor.csv]
-        [--bag /tmp/lead/demo1/uh60_flight] [--csv FILE] [--rtol 1e-12]
+    .venv/bin/python bench/compare_outputs.py --reference REF.csv [--bag demo_output/uh60_flight]
+        [--csv FILE] [--rtol 1e-12]
 
 Without --csv it first runs the evaluator exactly as the demo does (rotor_dynamics/demo.py calls
 `evaluate_bags` with config/uh60.yaml and no overrides):
@@ -18,8 +18,8 @@ rotor is a residual of ~1e5 N blade forces, 5e-11 N in hover, whose sign round-o
 Prints the worst difference on that scale, the worst pointwise relative difference (for
 information), the number of bit-identical values, and exits 1 on failure.
 
-The reference is the CSV of the same command run before the change (save it aside before editing:
-`--csv` writes it).
+The reference is the CSV of the same command run before the change: `make demo` writes the bag
+and demo_output/uh60_rotor.csv; copy that CSV aside before editing and pass it as --reference.
 """
 from __future__ import annotations
 
@@ -58,8 +58,8 @@ def scales(header: list[str], rows: list[list[str]]) -> list[float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--reference", type=Path, default=Path("/tmp/lead/demo1/uh60_rotor.csv"))
-    ap.add_argument("--bag", type=Path, default=Path("/tmp/lead/demo1/uh60_flight"))
+    ap.add_argument("--reference", type=Path, required=True, help="CSV of the same run before the change")
+    ap.add_argument("--bag", type=Path, default=ROOT / "demo_output" / "uh60_flight", help="input bag (make demo)")
     ap.add_argument("--csv", type=Path, default=None, help="compare this CSV instead of running the evaluator")
     ap.add_argument("--rtol", type=float, default=1e-12)
     args = ap.parse_args(argv)

@@ -79,8 +79,8 @@ def test_atan_within_two_ulp_of_libm():
     x = np.concatenate([np.linspace(-5.0, 5.0, 400_001), np.geomspace(1e-300, 1e300, 20_001),
                         -np.geomspace(1e-300, 1e300, 20_001), np.nextafter(0.66, [0.0, 1.0]),
                         np.nextafter(2.41421356237309504880, [0.0, 5.0]), [0.0, np.inf, -np.inf]])
-    got = np.array([kernel._atan(v) for v in x[::97]] + [kernel._atan(v) for v in x[-7:]])
-    want = np.arctan(np.r_[x[::97], x[-7:]])
+    got = np.array([kernel._atan(v) for v in x.tolist()])
+    want = np.arctan(x)
     assert np.all(np.abs(got - want) <= 2 * np.spacing(np.abs(want))), np.max(np.abs(got - want) / np.spacing(np.abs(want)))
     assert np.isnan(kernel._atan(np.nan))
 
