@@ -76,6 +76,7 @@ def main(argv=None) -> int:
     cmd += ["--ros-args", "--params-file", args.params_file]
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
+    launched = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
     ctx = rclpy.Context()
@@ -137,6 +138,8 @@ def main(argv=None) -> int:
         deadline = time.monotonic() + 120.0
         while not outputs and time.monotonic() < deadline and proc.poll() is None:
             ex.spin_once(timeout_sec=0.05)
+        if outputs:   # start-up as `ros2 run` sees it: process start to the first hub_wrench received
+            print(f"start-up               : first output {time.monotonic() - launched:.2f} s after launch")
         if not outputs:
             print("no output from the node:", proc.poll(), file=sys.stderr)
             return 1
