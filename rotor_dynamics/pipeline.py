@@ -249,6 +249,21 @@ def _joint_names(N: int) -> list[str]:
     return [f"blade_{k + 1}_{q}" for k in range(N) for q in ("flap", "lag", "pitch")] + ["rotor"]
 
 
+def _joint_map(names: Sequence[str]) -> tuple[list[tuple[int, int]], int | None, list[str]]:
+    """What a JointState's names mean to `add_controls`: (message index, CONTROL_JOINTS index)
+    of each control joint in message order (so a repeated name's last entry wins), the index of
+    the last ROTOR_JOINT entry (or None), and the names not recognised."""
+    controls, rotor, unknown = [], None, []
+    for k, name in enumerate(names):
+        if name in CONTROL_JOINTS:
+            controls.append((k, CONTROL_JOINTS.index(name)))
+        elif name == ROTOR_JOINT:
+            rotor = k
+        else:
+            unknown.append(name)
+    return controls, rotor, unknown
+
+
 def _finite(*arrays) -> bool:
     """Every element of every (short) sequence is a finite number."""
     try:
@@ -347,23 +362,16 @@ class Pipeline:
             self.health.dropped["controls"] += 1
             return []
         self._maybe_rewind(t_ns)
-        unknown = []
+        controls, rotor, unknown = _joint_map(names)
         state = self._control_state.copy()
         has_rate = self._control_has_rate.copy()
-        omega = None
-        for k, name in enumerate(names):
-            if name in CONTROL_JOINTS:
-                i = CONTROL_JOINTS.index(name)
-                if pos:
-                    state[i] = pos[k]
-                if vel:
-                    state[3 + i] = vel[k]
-                    has_rate[i] = True
-            elif name == ROTOR_JOINT:
-                if vel:
-                    omega = vel[k]
-            else:
-                unknown.append(name)
+        for k, i in controls:
+            if pos:
+                state[i] = pos[k]
+            if vel:
+                state[3 + i] = vel[k]
+                has_rate[i] = True
+        omega = vel[rotor] if vel and rotor is not None else None
         self._control_state, self._control_has_rate = state, has_rate
         self.controls.add(t_ns, state.copy())
         self._rate_flags.add(t_ns, has_rate.astype(float))
@@ -466,23 +474,16 @@ class Pipeline:
         if refused == K:
             return refused
         t, P, V = t[ok], P[ok], V[ok]
+        controls, rotor, unknown = _joint_map(names)
         state = np.tile(self._control_state, (t.size, 1))
         has_rate = self._control_has_rate.copy()
-        omega = None
-        unknown = []
-        for k, name in enumerate(names):   # in order: a repeated name's last entry wins, as there
-            if name in CONTROL_JOINTS:
-                i = CONTROL_JOINTS.index(name)
-                if n_pos:
-                    state[:, i] = P[:, k]
-                if n_vel:
-                    state[:, 3 + i] = V[:, k]
-                    has_rate[i] = True
-            elif name == ROTOR_JOINT:
-                if n_vel:
-                    omega = V[:, k]
-            else:
-                unknown.append(name)
+        for k, i in controls:
+            if n_pos:
+                state[:, i] = P[:, k]
+            if n_vel:
+                state[:, 3 + i] = V[:, k]
+                has_rate[i] = True
+        omega = V[:, rotor] if n_vel and rotor is not None else None
         self._control_state, self._control_has_rate = state[-1].copy(), has_rate
         self.controls.extend(t, state)
         self._rate_flags.extend(t, np.tile(has_rate.astype(float), (t.size, 1)))

@@ -583,10 +583,11 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
 
 @_njit
 def interp_rows(stamps, values, times, limits, maxlen, ns):
-    """`pipeline.Signal.sample_rows` for two or more samples, compiled (the same operations):
-    row r interpolates linearly among the samples stamped <= limits[r], of which the last
-    `maxlen`, at times[r] (ns as float), holding the last slope after them and the first value
-    before them; a single sample gives its value and slope 0. Returns (values, slopes per
+    """`pipeline.Signal.sample_rows` and `Signal.sample`, compiled (the same operations): row r
+    interpolates linearly among the samples stamped <= limits[r], of which the last `maxlen`, at
+    times[r] (ns as float), holding the last slope after them and the first value before them;
+    a single sample gives its value and slope 0. Rows with no sample <= the limit are garbage
+    (the callers split on the count), and need two samples held. Returns (values, slopes per
     second, count of samples <= the limit)."""
     K, d, S = times.size, values.shape[1], stamps.size
     val = np.empty((K, d))
