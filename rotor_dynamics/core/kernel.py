@@ -21,9 +21,17 @@ import numpy as np
 try:  # numba is an install requirement, but the package still works (slowly) without it
     import numba
 
-    _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+    # The right-hand side may reassociate sums, fuse multiply-adds and multiply by reciprocals
+    # (round-off only: 1e-12 of the numpy reference, test_kernel); NaN and infinity keep their
+    # IEEE meaning (no "nnan"/"ninf": the state checks and the oddity pass rely on them). 11-14 %
+    # of the kernel (docs/performance.md, "Kernel flags").
+    _FAST = {"contract", "reassoc", "arcp"}
+    _njit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=_FAST)
     # the stages of `evaluate`, inlined into it by numba (docs/performance.md, "Kernel stages")
-    _stage = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+    _stage = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always",
+                        fastmath=_FAST)
+    # IEEE-exact, for code held bit for bit to a numpy rule (interp_rows, test_pipeline)
+    _exact = numba.njit(cache=True, nogil=True, error_model="numpy")
     AVAILABLE = True
 except ImportError:  # pragma: no cover
     AVAILABLE = False
@@ -31,7 +39,7 @@ except ImportError:  # pragma: no cover
     def _njit(f):
         return f
 
-    _stage = _njit
+    _stage = _exact = _njit
 
 U_V, U_A, U_W, U_WD, U_G, U_OM, U_OMD, U_TH0, U_A1S, U_B1S, U_RATES, U_ACCS, U_WIND = 0, 3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 23, 26
 U_QDRIVE = 29   # drive torque, N·m (free rotor speed only)
@@ -150,7 +158,7 @@ def _atan(x):
     return r if x >= 0.0 else -r
 
 
-@_njit
+@_exact
 def _bisect(a, x, right):
     """np.searchsorted(a, x, "right" if right else "left") for a sorted a (x not NaN; for NaN the
     callers' results are NaN either way). Hand-written: numba's searchsorted costs seconds of
@@ -916,7 +924,7 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
     return Y, OUT, PITCH, codes
 
 
-@_njit
+@_exact
 def interp_rows(stamps, values, times, limits, maxlen, ns, hold):
     """`pipeline.Signal.sample_rows` and `Signal.sample`, compiled (the same operations): row r
     interpolates linearly among the samples stamped <= limits[r], of which the last `maxlen`, at
