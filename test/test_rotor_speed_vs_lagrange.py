@@ -237,3 +237,72 @@ def test_stop_moment_is_minus_the_gradient_of_its_potential():
         span = V.max() - V.min()
         assert span > 1e3
         assert np.max(np.abs(work + (V - V[0]))) < 1e-6 * span
+
+
+def test_fpl_with_cyclic_includes_the_swashplate_work_on_the_shaft():
+    """F-P-L with cyclic pitch: the shaft also drives the pitch links through the swashplate.
+
+    Truth (the oracle): with θ_k = θ_c(ψ_k) − K1 β_k − K2 ζ_k on a swashplate whose rotating ring
+    turns with the shaft, the pitch link's load E_θ − Q_θ does work on δψ, so the ψ row carries
+    (∂θ_k/∂ψ)(E_θ − Q_θ) with ∂θ_k/∂ψ = A_1s sin ψ_k − B_1s cos ψ_k besides the hub moment M_z;
+    only F-P-L's pitch bearing moves mass (the lag hinge is outboard of it). Without the term
+    (the oracle's `swashplate_work=False`) the equations are not Lagrange's: their mass matrix is
+    not symmetric and a torque-free rotor gains or loses energy (test_oracle_rotor_speed.py). At
+    these random states the term is 0.3 % to 16 % of Ω̇ (70-1200 N·m; a CH-47-like rotor in
+    forward flight: ~10 N·m of 3e4). Tolerance 1e-10 (module docstring); the variant without the
+    term is asserted to be resolved from the full one, so the check discriminates.
+    """
+    rng = np.random.default_rng(24)
+    gaps = []
+    for _ in range(8):
+        rotor = _rotor("FPL", rng)
+        y, u = _state(rotor, rng, cyclic=True)
+        want = _oracle(rotor, y, u)
+        without = _oracle(rotor, y, u, swashplate_work=False)
+        ref, fast = _program(rotor, y, u)
+        _assert_close(ref, want, "numpy")
+        _assert_close(fast, want, "kernel")
+        gaps.append(np.max(np.abs(without - want)) / np.max(np.abs(want)))
+    print(f"F-P-L cyclic: swashplate work {min(gaps):.1e} … {max(gaps):.1e} of the largest rate")
+    assert min(gaps) > 1e3 * REL
+
+
+@pytest.mark.parametrize("sequence", SEQUENCES)
+def test_torque_free_rotor_with_cyclic_conserves_energy(sequence):
+    """The program's free rotor conserves energy with cyclic pitch on the swashplate.
+
+    Truth: vacuum, steady hub, no gravity, no dampers, no drive torque, constant controls with
+    cyclic and K1, K2 ≠ 0: the constraint θ_k(ψ_k, β_k, ζ_k) has no explicit time, so the
+    kinetic energy of shaft and blades (the oracle's T, from the seed's position vectors) plus
+    the springs' potential is conserved while Ω and the hinges trade it (Ω changes by ~1 rad/s).
+    Kernel RK4 at 0.5° over 2 revolutions: drift below 1e-8 of the energy (measured 8e-13 to
+    1.2e-12; RK4's error at ν dt ≤ 0.03). A shaft balance without the swashplate's work drifts
+    1.8e-5 for F-P-L (the program before this check); a drive torque of the wrong sign or a
+    missing Coriolis term breaks it by orders of magnitude.
+    """
+    rotor = Rotor(dict(
+        hinge_sequence=sequence, num_blades=3, hinge_offset=0.35, hinge_separation=0.25,
+        air_density=0.0, rotor_speed_mode="free", drivetrain_inertia=900.0, rotor_speed=25.0,
+        pitch_flap_coupling=0.4, pitch_lag_coupling=-0.3, flap_spring=4000.0,
+        flap_spring_reference=0.05, lag_spring=9000.0, lag_spring_reference=-0.03,
+        lag_hinge_pitch_offset=0.1 if sequence == "FPL" else 0.0, azimuth_step=math.pi / 360))
+    N = rotor.N
+    u = RotorInputs(collective=0.3, lateral_cyclic=0.08, longitudinal_cyclic=-0.1)
+    y = rotor.initial_state(azimuth=0.3)
+    y[:4 * N] = [0.12, -0.05, 0.02, -0.06, 0.1, 0.03, 1.5, 0.8, -1.0, 0.8, -0.5, 1.2]
+    p = _oracle_params(rotor)
+
+    def energy(yy):
+        return OR.energy(sequence, p, _oracle_state(rotor, yy, u))
+
+    E0 = energy(y)
+    dt = rotor.time_step(25.0)
+    row = np.tile(rotor.input_vector(u), (21, 1))
+    drift, omegas = 0.0, []
+    for _ in range(72):    # 2 revolutions in chunks of 10 steps
+        y = rotor.integrate(y, dt, 10, row)
+        drift = max(drift, abs(energy(y) - E0) / E0)
+        omegas.append(y[4 * N + 4])
+    print(f"{sequence}: energy drift {drift:.1e}, Ω {min(omegas):.3f} … {max(omegas):.3f}")
+    assert np.ptp(omegas) > 0.1
+    assert drift < 1e-8
