@@ -550,8 +550,10 @@ def rotor_speed(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pit
     out1 = np.empty(NO)
     evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, uf, dy, out, pitch, True,
                     work, True, dy1, out1)
-    q0 = out[O_M + 2]   # +M_z: the torque the blades absorb (Rotor.hub_loads)
-    omd = (u[U_QDRIVE] - q0) / (cfg[C_IDRIVE] + (out1[O_M + 2] - q0))
+    # +M_z, the torque the blades absorb (Rotor.hub_loads), plus the F-P-L pitch links' work on
+    # the swashplate that evaluate_blades leaves in the Ω slot (Rotor._shaft_load)
+    q0 = out[O_M + 2] + dy[4 * N + 4]
+    omd = (u[U_QDRIVE] - q0) / (cfg[C_IDRIVE] + (out1[O_M + 2] + dy1[4 * N + 4] - q0))
     for i in range(2 * N, 4 * N):
         dy[i] += omd * (dy1[i] - dy[i])
     for i in range(O_F, O_M + 3):   # force and moment; the air loads' outputs are Ω̇-free
@@ -601,6 +603,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
     Mom = (0.0, 0.0, 0.0)
     FS = (0.0, 0.0, 0.0)   # hub force and moment at Ω̇ + 1 (sens)
     MS = (0.0, 0.0, 0.0)
+    LW = 0.0               # F-P-L pitch links' work on the swashplate per δψ, at Ω̇ and Ω̇ + 1
+    LWS = 0.0
     FA = (0.0, 0.0, 0.0)
     MA = (0.0, 0.0, 0.0)
     CT = 0.0
@@ -639,6 +643,10 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
         rz += qsz
         qb = 0.0
         qz = 0.0
+        qt = 0.0   # Q_θ,A of the F-P-L pitch link (sens only)
+        Jt1 = zero
+        if sens and seq == 1:
+            Jt1 = _cross(in_u, u_)   # ∂r/∂θ = ρ Jt1: the pitch bearing sits at the lag hinge
         fk = zero
         mk = zero
         if aero:
@@ -774,6 +782,7 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                 sD1x += xr * D1
                 sL1x += xr * L1
             qb, qz = generalized_force(X, Z, Cb0, Cb1, Cz0, Cz1, sD1, sL1, sD1r, sL1r)
+            qt = 0.0 - (sD1r * _dot(X, Jt1) + sL1r * _dot(Z, Jt1))
             # aerodynamic thrust (−F_z) and its first harmonics, the inflow forcing
             CT += X[2] * sD1 + Z[2] * sL1
             dTx = X[2] * sD1x + Z[2] * sL1x
@@ -806,6 +815,14 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                                        Cz1, in_J1, bdds, zdds, o, u_, in_o, in_u, fk, mk)
             FS = _add(FS, fks)
             MS = _add(MS, mks)
+            if seq == 1:   # the link's load E_θ − Q_θ times ∂θ/∂ψ (Rotor._shaft_load)
+                dth = A * s - B * c
+                X0 = _axpy(_axpy(B0, bdd, Cb0), zdd, Cz0)
+                X1 = _axpy(_axpy(B1, bdd, Cb1), zdd, Cz1)
+                LW += dth * (So * _dot(Jt1, X0) + Io * _dot(Jt1, X1) - qt)
+                X0 = _axpy(_axpy(S0, bdds, Cb0), zdds, Cz0)
+                X1 = _axpy(_axpy(S1, bdds, Cb1), zdds, Cz1)
+                LWS += dth * (So * _dot(Jt1, X0) + Io * _dot(Jt1, X1) - qt)
         if want_loads:
             FA = _add(FA, fk)
             MA = _add(MA, mk)
@@ -817,6 +834,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
         for i in range(3):
             outS[O_F + i] = FS[i]
             outS[O_M + i] = MS[i]
+        dy[4 * N + 4] = LW    # read and overwritten with Ω̇ by rotor_speed
+        dyS[4 * N + 4] = LWS
     norm = rho_air * math.pi * R * R * OmR * OmR if rho_air > 0.0 else 1.0
     CT /= norm
     Cs /= norm

@@ -404,9 +404,37 @@ class Rotor:
             return u
         u0 = replace(u, rotor_speed=float(y[4 * self.N + 4]), rotor_accel=0.0)
         u1 = replace(u0, rotor_accel=1.0)
-        q0 = self._hub_loads(y, u0, self.evaluate(y, u0)).torque
-        q1 = self._hub_loads(y, u1, self.evaluate(y, u1)).torque - q0
+        q0 = self._shaft_load(y, u0, self.evaluate(y, u0))
+        q1 = self._shaft_load(y, u1, self.evaluate(y, u1)) - q0
         return replace(u0, rotor_accel=(u.drive_torque - q0) / (self.drivetrain_inertia + q1))
+
+    def _shaft_load(self, y: np.ndarray, u: RotorInputs, ev: Evaluation) -> float:
+        """Return Q_blades of the shaft balance, the torque the blades take from the shaft.
+
+        The hub moment M_z and, for F-P-L with cyclic, the pitch links' work on the swashplate,
+        Σ_k (∂θ_k/∂ψ)(E_θ − Q_θ) with ∂θ_k/∂ψ = A1s sin ψ_k − B1s cos ψ_k (C16): the rotating
+        ring turns with the shaft, so the link's load E_θ − Q_θ = ∫ ∂r/∂θ · (a − g) dm − Q_θ,A
+        does work on δψ (docs/equations.md, "Rotor speed"). L-F-P and F-L-P have no pitch joint
+        in the chain: their pitch moves no mass and carries no air load.
+        """
+        torque = self._hub_loads(y, u, ev).torque
+        s = ev.system
+        if "theta" not in s.outboard.jac:
+            return torque
+        X0, X1 = s.bias_out[0].copy(), s.bias_out[1].copy()   # a − g = bias + Σ Ĵ q̈
+        for k, name in enumerate(("beta", "zeta")):
+            J0, J1 = s.coupled_out[name]
+            X0 += J0 * ev.accel[:, k, None]
+            X1 += J1 * ev.accel[:, k, None]
+        Jt0, Jt1 = s.outboard.jac["theta"]
+        mass = self.props.outer
+        link = (mass.m * dot(Jt0, X0) + mass.M * (dot(Jt0, X1) + dot(Jt1, X0))
+                + mass.I * dot(Jt1, X1)
+                - np.einsum("bnk,bk->b", ev.element_force, Jt0)
+                - np.einsum("bnk,bk,n->b", ev.element_force, Jt1, self.elem.rho))
+        psi_k = ev.azimuths
+        dtheta_dpsi = u.lateral_cyclic * np.sin(psi_k) - u.longitudinal_cyclic * np.cos(psi_k)
+        return torque + float(np.sum(dtheta_dpsi * link))
 
     def _pack(self, y, ev: Evaluation, u: RotorInputs) -> np.ndarray:
         N = self.N
