@@ -782,7 +782,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                 sD1x += xr * D1
                 sL1x += xr * L1
             qb, qz = generalized_force(X, Z, Cb0, Cb1, Cz0, Cz1, sD1, sL1, sD1r, sL1r)
-            qt = 0.0 - (sD1r * _dot(X, Jt1) + sL1r * _dot(Z, Jt1))
+            if sens and seq == 1:
+                qt = 0.0 - (sD1r * _dot(X, Jt1) + sL1r * _dot(Z, Jt1))
             # aerodynamic thrust (−F_z) and its first harmonics, the inflow forcing
             CT += X[2] * sD1 + Z[2] * sL1
             dTx = X[2] * sD1x + Z[2] * sL1x
