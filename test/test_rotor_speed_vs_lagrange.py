@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 
+from oracles import aero as OA
 from oracles import rotor_speed as OR
 from rotor_dynamics.core import kernel
 from rotor_dynamics.core.dynamics import Motion
@@ -306,3 +307,62 @@ def test_torque_free_rotor_with_cyclic_conserves_energy(sequence):
     print(f"{sequence}: energy drift {drift:.1e}, Ω {min(omegas):.3f} … {max(omegas):.3f}")
     assert np.ptp(omegas) > 0.1
     assert drift < 1e-8
+
+
+def _element_forces(rotor, y, u):
+    """Per blade (F (n, 3), ρ (n,)) from the aerodynamics oracle (test/oracles/aero.py)."""
+    par, el, N = rotor.params, rotor.elem, rotor.N
+    b, z, bd, zd, psi, lam = rotor.split(y)
+    Om = y[4 * N + 4]
+    p = _oracle_params(rotor)
+    st = dict(rho=el.rho, r=el.r, width=el.width, lifting=el.lifting, twist=el.twist)
+    air = dict(rho=par["air_density"], chord=par["chord"], sound=par["speed_of_sound"], R=rotor.R)
+    fpl = rotor.sequence == "FPL"
+    vpo, K1, K2 = (par[k] for k in ("lag_hinge_pitch_offset", "pitch_flap_coupling",
+                                    "pitch_lag_coupling"))
+    m = u.motion
+    out = []
+    for k in range(N):
+        psi_k = psi + 2.0 * math.pi * k / N
+        th, thd, _ = OA.pitch((u.collective, u.lateral_cyclic, u.longitudinal_cyclic),
+                              u.control_rates, u.control_accels, psi_k, Om, 0.0, b[k], z[k],
+                              bd[k], zd[k], K1, K2)
+        s = dict(beta=b[k], zeta=z[k], beta_d=bd[k], zeta_d=zd[k], psi=psi_k, Omega=Om,
+                 theta=th - vpo if fpl else 0.0, theta_d=thd if fpl else 0.0, theta_blade=th,
+                 theta_vpo=vpo, K1=K1, K2=K2, v=tuple(m.velocity), a=tuple(m.acceleration),
+                 w=tuple(m.omega), w_d=tuple(m.omega_dot), l=tuple(rotor.hub_offset),
+                 g=tuple(m.gravity), wind=tuple(u.wind), lam=tuple(lam))
+        A = OA.aero_loads(rotor.sequence, p, s, st, air, rotor.airfoil.coefficients)
+        out.append((A["force"], el.rho))
+    return out
+
+
+@pytest.mark.parametrize("sequence", SEQUENCES)
+def test_free_rotor_speed_with_air_loads_matches_lagrange(sequence):
+    """With air: the shaft balance and blade rows against the oracle fed the aero oracle's forces.
+
+    The element forces come from test/oracles/aero.py (its own element frame, u_T, u_P, α, lift
+    and drag from the seed's position vectors; the airfoil function is shared), and the free-rotor
+    oracle projects them itself on β, ζ, θ and ψ: the air's torque about the shaft and, for
+    F-P-L with cyclic, the air's share Q_θ,A of the pitch links' load. 4 random states per
+    sequence with wind, non-uniform inflow λ0, λs, λc, twist, root cut-out, tip loss, cyclic, and
+    everything of the vacuum test. Tolerance 1e-10 (module docstring). A wrong sign or a missing
+    Q_θ,A in the swashplate work, or an air torque left out of the balance, moves Ω̇ by more.
+    """
+    rng = np.random.default_rng({"LFP": 31, "FPL": 32, "FLP": 33}[sequence])
+    for _ in range(4):
+        rotor = _rotor(sequence, rng, air_density=1.1, inflow_model="pitt_peters",
+                       num_elements=14, root_cutout=1.2, tip_loss_factor=0.97, twist=-0.3)
+        y, u = _state(rotor, rng, cyclic=True)
+        N = rotor.N
+        y[4 * N + 1:4 * N + 4] = rng.uniform(-0.03, 0.08, 3)
+        u.wind = rng.uniform(-8.0, 8.0, 3)
+        s = _oracle_state(rotor, y, u)
+        s["element_forces"] = _element_forces(rotor, y, u)
+        bdd, zdd, omd = OR.accelerations(sequence, _oracle_params(rotor), s)
+        want = np.concatenate((bdd, zdd, [omd]))
+        vacuum = _oracle(rotor, y, u)   # the same state without the air's forces
+        assert np.max(np.abs(vacuum - want)) > 1e-2 * np.max(np.abs(want))   # the air matters
+        ref, fast = _program(rotor, y, u)
+        _assert_close(ref, want, "numpy")
+        _assert_close(fast, want, "kernel")

@@ -23,7 +23,10 @@ in lagrange.py) by symbolic differentiation; nothing comes from rotor_dynamics.
 * Generalized forces: gravity by virtual work Q_x,G = ∫ g · ∂r/∂x dm (eq. 39) for all four
   coordinates; the drive torque Q_drive on ψ (positive in the sense of rotation, the sense in
   which ψ grows); the hinge restraints on β and ζ only (below); any further force per blade
-  (s["Q_extra"], on β and ζ of the constrained system, as in lagrange.py). No aerodynamics.
+  (s["Q_extra"], on β and ζ of the constrained system, as in lagrange.py); optionally element
+  forces per blade (s["element_forces"][k] = (F (n, 3), ρ (n,)) on the outboard segment, e.g.
+  from aero.aero_loads), whose virtual work Σ F · ∂r/∂x the oracle projects itself on all four
+  coordinates with its own Jacobians of eqs. 2, 14, 19.
 * Hinge restraints, from their documented definitions (DESIGN §8, docs/equations.md "Hinge
   restraints"), not from the code: springs and stops as a potential
       V = ½ K_β (β − β_ref)² + ½ K_ζ (ζ − ζ_ref)² + ½ k_s Σ_stops (q − q_stop)² beyond the stop
@@ -48,7 +51,7 @@ restraints: K_beta, K_zeta, C_beta, C_zeta, beta_ref, zeta_ref, beta_min, beta_m
 zeta_max (±inf or absent: no stop), k_s, damper_rates, damper_moments (without the origin).
 s: psi (blade 1), Omega, v, a, w, w_d, l, g as in INTERFACE.md; per blade arrays beta, zeta,
 beta_d, zeta_d (N,); controls (theta_0, A_1s, B_1s), control_rates, control_accels, K1, K2,
-theta_vpo; Q_drive; optional Q_extra (N, 2).
+theta_vpo; Q_drive; optional Q_extra (N, 2) and element_forces (see above).
 """
 from __future__ import annotations
 
@@ -74,9 +77,12 @@ def _derive(seq):
     t0 = time.perf_counter()
     T = 0
     QG = [0, 0, 0, 0]
+    jac_outer = None
     for r, (m0, m1, m2) in ((L.position_outer(seq), (L.m, L.M, L.I)),
                             (L.position_inner(seq), (L.m_de, L.M_de, L.I_de))):
         h, u = L._affine_split(r)
+        if jac_outer is None:   # ∂r/∂x = ∂h/∂x + ρ ∂u/∂x of the outboard segment (air loads)
+            jac_outer = [[list(h.diff(q)), list(u.diff(q))] for q, _ in COORDS]
         V0, V1 = L._segment_velocity(h, u)
         T += sp.Rational(1, 2) * (m0 * V0.dot(V0) + 2 * m1 * V0.dot(V1) + m2 * V1.dot(V1))
         for k, (q, _) in enumerate(COORDS):   # eq. 39: virtual work of gravity
@@ -94,6 +100,7 @@ def _derive(seq):
         QG=sp.lambdify(args, QG, modules="math", cse=True),
         T=sp.lambdify(args, T, modules="math", cse=True),
         H=sp.lambdify(args, sp.diff(T, L.Om), modules="math", cse=True),
+        J=sp.lambdify(args, jac_outer, modules="math", cse=True),
     )
     DERIVATION_TIMES[seq] = time.perf_counter() - t0
     return out
@@ -212,6 +219,11 @@ def system(sequence, p, s, swashplate_work=True):
         Ak = np.array(d["A"](*args), float)      # rows E_(β, ζ, θ, ψ); cols (β̈, ζ̈, θ̈, Ω̇)
         E0 = np.array(d["E0"](*args), float)
         Q = np.array(d["QG"](*args), float)
+        if "element_forces" in s:   # virtual work of the element forces on β, ζ, θ and ψ
+            force, rho_e = (np.asarray(x, float) for x in s["element_forces"][k])
+            J = np.array(d["J"](*args), float)   # (x, 0/1, 3): ∂r/∂x = J0 + ρ J1
+            Q += np.einsum("nk,xk->x", force, J[:, 0]) + np.einsum("nk,n,xk->x", force, rho_e,
+                                                                    J[:, 1])
         Q[0] += q_beta[k] + q_extra[k, 0]
         Q[1] += q_zeta[k] + q_extra[k, 1]
         # θ̈ = θ̈_c + (∂θ/∂ψ) Ω̇ − K1 β̈ − K2 ζ̈: columns of the independent accelerations
