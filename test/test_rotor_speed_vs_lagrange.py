@@ -5,14 +5,15 @@ Q_drive) and derives by Lagrange, from the seed's position vectors, the coupled 
 shaft and the N blades, solved as one (2N + 1) system for β̈_k, ζ̈_k and Ω̇; the restraints are
 its own: −∂V/∂q of the documented spring and stop potential (sympy), the damper table from its
 definition. The program instead solves the blades at Ω̇ = 0 and 1 and the shaft balance
-I_d Ω̇ = Q_drive − M_z (Rotor.resolve, kernel `rotor_speed`). Nothing of rotor_dynamics is used
-by the oracle.
+I_d Ω̇ = Q_drive − Q_blades, Q_blades = M_z plus the F-P-L pitch links' work on the swashplate
+(Rotor.resolve, Rotor._shaft_load, kernel `rotor_speed`). Nothing of rotor_dynamics is used by
+the oracle.
 
 Tolerance 1e-10 of the largest compared acceleration (as in test_oracle_aero.py): both sides
 evaluate the same equations exactly, so they differ by rounding of sums of O(100) terms, and
 the Ω̇ of the program by the rounding of Q_drive − Q0 over I_d + Q1 (measured ≤ 1e-13). The
 smallest physical term that matters here, the swashplate's work on the shaft (F-P-L with
-cyclic), is 1e-3 to 0.2 of Ω̇ at these states: the tolerance resolves far smaller terms.
+cyclic), is 0.3 % to 16 % of Ω̇ at these states: the tolerance resolves far smaller terms.
 """
 
 import math

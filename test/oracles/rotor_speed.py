@@ -36,7 +36,9 @@ in lagrange.py) by symbolic differentiation; nothing comes from rotor_dynamics.
 
 `swashplate_work=False` drops the (∂θ_k/∂ψ)(E_θ − Q_θ) terms from the ψ row (the shaft then
 reacts only the Newton-Euler moment of the blades about its axis) while keeping them in θ̈: it
-is not a consistent model (its mass matrix is not symmetric) and exists to name a discrepancy.
+is not a consistent model (its mass matrix is not symmetric, a torque-free rotor with cyclic
+does not conserve energy); it is the program's shaft balance before issue 13 (Q_blades = M_z), kept
+to show that the checks tell the two apart.
 
 Interface:
 
