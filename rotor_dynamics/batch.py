@@ -91,14 +91,16 @@ def load_spec(path: Path) -> dict[str, Any]:
 
 
 def _shipped(name: str) -> bool:
-    """A shipped parameter file name (`uh60`) rather than a path."""
+    """Tell whether `name` is a shipped parameter file name (`uh60`) rather than a path."""
     return "/" not in str(name) and not str(name).endswith((".yaml", ".yml"))
 
 
 def variants(spec: dict) -> tuple[list[str], list[dict[str, Any]]]:
-    """(varied parameter names, one {name: value} per variant): every combination of the grid,
-    times `count` seeded random samples (uniform [lo, hi], normal [mean, std]); one empty
-    variant when nothing varies."""
+    """Return (varied parameter names, one {name: value} per variant).
+
+    Every combination of the grid, times `count` seeded random samples (uniform [lo, hi], normal
+    [mean, std]); one empty variant when nothing varies.
+    """
     grid = spec["grid"]
     if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
         raise BatchError("grid must map parameter names to non-empty lists of values")
@@ -136,8 +138,10 @@ def variants(spec: dict) -> tuple[list[str], list[dict[str, Any]]]:
 
 
 def plan(spec: dict) -> tuple[list[str], list[dict]]:
-    """Validate every variant and name every run: (varied names, jobs). Raises BatchError with
-    the parameter's reason for a bad variant, before anything runs."""
+    """Validate every variant and name every run: (varied names, jobs).
+
+    Raises BatchError with the parameter's reason for a bad variant, before anything runs.
+    """
     from .config import load_parameters
     from .core.schema import ParameterError
     from .evaluate import EvalError, parse_set
@@ -195,18 +199,23 @@ def rainflow_cycles(series: np.ndarray) -> np.ndarray:
 def damage_equivalent_load(
     cycles: np.ndarray, m: float, duration: float, f_eq: float = EQUIVALENT_HZ
 ) -> float:
-    """DEL = (Σ n_i S_i^m / (f_eq T))^(1/m): the constant range that, at f_eq for T seconds,
-    does the same Miner damage on a Wöhler curve of exponent m as the counted cycles."""
+    """Return the damage equivalent load DEL = (Σ n_i S_i^m / (f_eq T))^(1/m).
+
+    DEL is the constant range that, at f_eq for T seconds, does the same Miner damage on a Wöhler
+    curve of exponent m as the counted cycles.
+    """
     if duration <= 0 or not cycles.size:
         return 0.0
     return float((np.sum(cycles[:, 1] * cycles[:, 0] ** m) / (f_eq * duration)) ** (1.0 / m))
 
 
 class Reversals:
-    """The turning points of a series fed block by block, as `rainflow.reversals` finds them in
-    the whole series (first point, every strict turning point, last point; repeated values
-    skipped): the rainflow count of these points equals that of the series, in memory that grows
-    with the load cycles only."""
+    """The turning points of a series fed block by block.
+
+    They are the points `rainflow.reversals` finds in the whole series (first point, every strict
+    turning point, last point; repeated values skipped): the rainflow count of these points equals
+    that of the series, in memory that grows with the load cycles only.
+    """
 
     def __init__(self) -> None:
         self.points: list[np.ndarray] = []
@@ -314,8 +323,11 @@ def stat_columns() -> list[str]:
 
 
 def write_spectra(path: Path, spectra: dict[str, np.ndarray]) -> None:
-    """The rainflow histogram of each hub moment: SPECTRUM_BINS equal range bins from 0 to the
-    largest range, cycles per bin (half cycles count 0.5)."""
+    """Write the rainflow histogram of each hub moment.
+
+    SPECTRUM_BINS equal range bins from 0 to the largest range, cycles per bin (half cycles count
+    0.5).
+    """
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["component", "range_low", "range_high", "cycles"])
@@ -336,7 +348,8 @@ def run_one(job: dict, out_dir: str, spectra: bool = False) -> dict:
     """Evaluate one (bag, variant) as rotor-dynamics-eval would; returns its summary row.
 
     Everything goes into a hidden staging directory renamed to OUTPUT_DIR/<run> at the end, so
-    a run directory exists only complete. Errors become the row's one-line status."""
+    a run directory exists only complete. Errors become the row's one-line status.
+    """
     from .config import load_parameters
     from .core.schema import ParameterError
     from .evaluate import DEFAULT_TOPICS, EvalError, _one_line, evaluate_bags, table_columns
@@ -387,8 +400,11 @@ def run_one(job: dict, out_dir: str, spectra: bool = False) -> dict:
 
 
 def _test_hook(run: str) -> None:
-    """Fault injection for the tests only: ROTOR_DYNAMICS_BATCH_KILL=RUN:MARKER kills the worker
-    process running RUN the first time (when MARKER does not exist yet; it is then created)."""
+    """Inject a fault, for the tests only.
+
+    ROTOR_DYNAMICS_BATCH_KILL=RUN:MARKER kills the worker process running RUN the first time (when
+    MARKER does not exist yet; it is then created).
+    """
     spec = os.environ.get("ROTOR_DYNAMICS_BATCH_KILL", "")
     name, _, marker = spec.partition(":")
     if name == run and marker and not os.path.exists(marker):
@@ -397,7 +413,7 @@ def _test_hook(run: str) -> None:
 
 
 def completed(out: Path, run: str) -> dict | None:
-    """The row of a complete earlier run (its directory and stats.json exist), else None."""
+    """Return the row of a complete earlier run (its directory and stats.json exist), else None."""
     p = out / run / "stats.json"
     if not p.is_file():
         return None
@@ -418,7 +434,7 @@ def run_batch(
     progress: bool | None = None,
     log=None,
 ) -> list[dict]:
-    """The whole batch; returns the summary rows (also written to OUTPUT_DIR/summary.csv)."""
+    """Run the whole batch; return the summary rows (also written to OUTPUT_DIR/summary.csv)."""
     log = log or (lambda text: sys.stderr.write(text + "\n"))
     spec = load_spec(spec_path)
     names, jobs = plan(spec)

@@ -24,7 +24,10 @@ _TOKEN = re.compile(r"\w+", re.ASCII)
 
 
 def config_dir() -> Path:
-    """The shipped config/ directory: the ament share directory if installed, else the source tree."""
+    """Return the shipped config/ directory.
+
+    The ament share directory if installed, else the source tree.
+    """
     try:  # a real ROS install
         from ament_index_python.packages import get_package_share_directory  # type: ignore
 
@@ -42,7 +45,7 @@ def config_dir() -> Path:
 
 
 def resolve_config(name: str | Path) -> Path:
-    """A path as given, or a shipped file by name (`uh60` or `uh60.yaml`)."""
+    """Return a path as given, or a shipped file by name (`uh60` or `uh60.yaml`)."""
     path = Path(name).expanduser()
     if path.exists():
         return path
@@ -53,7 +56,7 @@ def resolve_config(name: str | Path) -> Path:
 
 
 def _section_pattern(key: str) -> re.Pattern[str]:
-    """rcl's reading of a parameter-file section key as a pattern over fully qualified names.
+    """Return rcl's pattern over fully qualified names for a parameter-file section key.
 
     As rcl_yaml_param_parser and rclpy do (checked against rclpy in test/test_config.py): a
     key without a leading '/' is taken from the root ('rotor_dynamics' is
@@ -89,7 +92,7 @@ def section_applies(key: str, namespace: str = "", node_name: str = DEFAULT_NODE
 
 def read_parameter_file(path: str | Path, node_name: str = DEFAULT_NODE,
                         namespace: str = "") -> dict[str, Any]:
-    """The parameters that apply to `node_name` in `namespace` in a ROS 2 parameter file.
+    """Return the parameters for `node_name` in `namespace` from a ROS 2 parameter file.
 
     Every section that applies is used, in file order, later ones overriding earlier ones, as
     rcl does; sections of other namespaces are left alone. The values are not yet validated.

@@ -36,7 +36,7 @@ def shaft_transform(tilt_forward: float, tilt_lateral: float) -> np.ndarray:
 
 
 def gravity_components(theta_a: float, phi_a: float, g: float, tilt_forward: float) -> np.ndarray:
-    """g (A1, A2, A3) of eqs. 41-42 from the body pitch θ_a and roll φ_a (lateral tilt zero)."""
+    """Return g (A1, A2, A3) of eqs. 41-42 from the pitch θ_a and roll φ_a (lateral tilt zero)."""
     i = tilt_forward
     return g * np.array([
         math.sin(i) * math.cos(phi_a) * math.cos(theta_a) - math.cos(i) * math.sin(theta_a),
@@ -58,7 +58,10 @@ def quat_to_matrix(q) -> np.ndarray:
 
 
 class HubFrame:
-    """Converts ROS base-frame (FLU) vectors to the rotor's computational hub-body frame and back."""
+    """Convert ROS base-frame (FLU) vectors to the rotor's hub-body frame and back.
+
+    The hub-body frame is the rotor's computational frame.
+    """
 
     def __init__(self, tilt_forward: float, tilt_lateral: float, clockwise: bool) -> None:
         self.T = shaft_transform(tilt_forward, tilt_lateral) @ FLU_TO_FRD   # FLU -> hub-body
@@ -96,7 +99,8 @@ class HubFrame:
 def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
     """Move a specific force measured at r_imu (rigid body) to the c.g.: f − ω̇×r − ω×(ω×r).
 
-    Works row-wise on (K, 3) arrays as well as on single vectors."""
+    Works row-wise on (K, 3) arrays as well as on single vectors.
+    """
     f = np.asarray(f_imu, float)
     if not np.any(r_imu):   # IMU at the c.g.: nothing to move (and exactly f)
         return f
@@ -105,8 +109,11 @@ def specific_force_at_cg(f_imu, omega, omega_dot, r_imu) -> np.ndarray:
 
 
 def world_to_body_rows(q: np.ndarray, v_world: np.ndarray) -> np.ndarray:
-    """World (ENU) vectors into the body (FLU), row-wise: R(q)ᵀ v for unit quaternions q
-    (x, y, z, w) of (K, 4) rows, R the body -> world matrix of `quat_to_matrix`."""
+    """Rotate world (ENU) vectors into the body (FLU), row-wise: R(q)ᵀ v.
+
+    q are unit quaternions (x, y, z, w) in (K, 4) rows, R the body -> world matrix of
+    `quat_to_matrix`.
+    """
     x, y, z, w = np.asarray(q, float).T
     vx, vy, vz = np.asarray(v_world, float).T
     # the columns of R are the rows of Rᵀ

@@ -69,7 +69,7 @@ def coordinate_names(num_blades: int) -> list[str]:
 
 
 def coordinate_group(name: str) -> str:
-    """Collective, cyclic (the n = 1 pair) or differential (every reactionless coordinate)."""
+    """Return the group: collective, cyclic (the n = 1 pair) or differential (reactionless)."""
     if name == 'collective':
         return 'collective'
     if name in ('cos1', 'sin1'):
@@ -214,7 +214,7 @@ class Linearization:
             self.error = max(self.error, float(np.max(np.abs(D_half - D))) / scale)
 
     def jacobian(self, y: np.ndarray) -> np.ndarray:
-        """A = ∂ẋ/∂x over the selected states x = y[sel], at the full state y."""
+        """Return A = ∂ẋ/∂x over the selected states x = y[sel], at the full state y."""
         sel = self.sel
         A = np.empty((self.n, self.n))
         A_half = np.empty_like(A)
@@ -473,7 +473,7 @@ class Mode:
     partner: complex | None = None  # the faster root of an overdamped pair (see `_select`)
 
     def as_json(self) -> dict:
-        """The DESIGN §11 record."""
+        """Return the DESIGN §11 record."""
         return {
             'dof': self.dof,
             'form': self.form,
@@ -500,7 +500,7 @@ class ModalAnalysis:
     elapsed: float = 0.0
 
     def as_json(self) -> dict:
-        """The DESIGN §11 condition record."""
+        """Return the DESIGN §11 condition record."""
         return {
             'airspeed': self.point.airspeed,
             'rotor_speed': self.point.rotor_speed,
@@ -529,9 +529,12 @@ def _identify(
     names: list[str],
     real_negative: bool,
 ) -> Mode | None:
-    """Dominant dof and form, frequency branch in both frames (docs/modes.md); with the kind of
-    eigenvalue: 'pair' (the kept member of a complex pair), 'conjugate' (its partner, returned
-    conjugated) or 'real' (a real fixed-frame exponent, or a real negative multiplier)."""
+    """Identify a mode: dominant dof and form, frequency branch in both frames (docs/modes.md).
+
+    With the kind of eigenvalue: 'pair' (the kept member of a complex pair), 'conjugate' (its
+    partner, returned conjugated) or 'real' (a real fixed-frame exponent, or a real negative
+    multiplier).
+    """
     coords = coordinate_names(N)
     groups = {
         'flap': list(range(0, N)) + list(range(2 * N, 3 * N)),
@@ -748,7 +751,7 @@ def analyze(
 
 # -- linear state-space model ------------------------------------------------------------------
 def state_space(point: OperatingPoint, steps_per_rev: int | None = None) -> dict[str, Any]:
-    """A, B, C, D in multiblade coordinates (fixed frame) about the periodic solution.
+    """Return A, B, C, D in multiblade coordinates (fixed frame) about the periodic solution.
 
     x: `state_names` (flap, lag angles and rates in multiblade coordinates, inflow states),
     u: (collective, lateral_cyclic, longitudinal_cyclic) in rad, aircraft meaning,
@@ -892,8 +895,11 @@ def sweep(
 
 
 def _branches(points: list) -> list[np.ndarray]:
-    """Split (x, values...) points of one mode label into branches: at an x with several modes
-    of that label (an overdamped pair), the k-th by the last value goes to branch k."""
+    """Split (x, values...) points of one mode label into branches.
+
+    At an x with several modes of that label (an overdamped pair), the k-th by the last value goes
+    to branch k.
+    """
     by_x: dict[float, list] = {}
     for pt in points:
         by_x.setdefault(pt[0], []).append(pt)
@@ -906,8 +912,10 @@ def _branches(points: list) -> list[np.ndarray]:
 
 
 def plot_modes(path: str | Path, results: Sequence[ModalAnalysis], nominal: float) -> None:
-    """Fan plot (rotating-frame frequency against Ω with n/rev rays, and per rev); damping ratio
-    against airspeed when several airspeeds are given."""
+    """Plot the fan (rotating-frame frequency against Ω with n/rev rays, and per rev).
+
+    Plot the damping ratio against airspeed too when several airspeeds are given.
+    """
     import matplotlib
 
     matplotlib.use('Agg', force=True)

@@ -51,9 +51,11 @@ class BuiltinAirfoil:
         self.a = float(lift_curve_slope)
         self.d0, self.d1, self.d2 = (float(c) for c in drag_coefficients)
         # None: Mach-free; else (lift-slope Mach limit, critical Mach) of `mach_factors`
-        self.compressibility = None if compressibility is None else tuple(float(c) for c in compressibility)
+        self.compressibility = (None if compressibility is None
+                                else tuple(float(c) for c in compressibility))
 
-    def coefficients(self, alpha: np.ndarray, mach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def coefficients(self, alpha: np.ndarray,
+                     mach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         al = wrap(alpha)
         ar = wrap(al - math.pi)  # angle measured from the reversed chord
         w0 = _attached_weight(al, STALL_ANGLE)
@@ -85,7 +87,8 @@ def critical_mach(drag_divergence_mach: float) -> float:
     return drag_divergence_mach - LOCK_OFFSET
 
 
-def mach_factors(mach: np.ndarray, mach_limit: float, mach_crit: float) -> tuple[np.ndarray, np.ndarray]:
+def mach_factors(mach: np.ndarray, mach_limit: float,
+                 mach_crit: float) -> tuple[np.ndarray, np.ndarray]:
     """(lift-slope factor, drag rise Δc_d) at Mach number `mach` (the kernel's `_mach_factors`).
 
     factor = 1/√(1 − m²), m = min(M, mach_limit) · S((M − MACH_ONSET)/MACH_ONSET_WIDTH): Prandtl-
@@ -127,10 +130,13 @@ class TableAirfoil:
             ia = next(i for i, h in enumerate(head) if h.startswith("alpha"))
             il, idr = head.index("cl"), head.index("cd")
         except (StopIteration, ValueError):
-            raise ValueError(f"airfoil_table: {path} needs columns alpha_deg, cl, cd (optional mach); got {rows[0]}") from None
+            raise ValueError(f"airfoil_table: {path} needs columns alpha_deg, cl, cd "
+                             f"(optional mach); got {rows[0]}") from None
         im = next((i for i, h in enumerate(head) if h in ("mach", "m")), None)
         try:
-            data = np.array([[float(r[i]) for i in (ia, il, idr) + ((im,) if im is not None else ())] for r in rows[1:]])
+            data = np.array([[float(r[i])
+                              for i in (ia, il, idr) + ((im,) if im is not None else ())]
+                             for r in rows[1:]])
         except (ValueError, IndexError):
             raise ValueError(f"airfoil_table: {path} has a non-numeric or short row") from None
         if not np.all(np.isfinite(data)):
@@ -142,18 +148,20 @@ class TableAirfoil:
         for k, m in enumerate(machs):
             sel = data if im is None else data[data[:, 3] == m]
             if sel.shape[0] != alphas.size or not np.array_equal(np.sort(sel[:, 0]), alphas):
-                raise ValueError(f"airfoil_table: {path}: every Mach number needs the same alpha grid")
+                raise ValueError(f"airfoil_table: {path}: every Mach number needs the same alpha "
+                                 "grid")
             order = np.argsort(sel[:, 0])
             cl[k], cd[k] = sel[order, 1], sel[order, 2]
         # Periodic in α: make sure the grid spans the full circle.
         a = np.radians(alphas)
         if a[0] > -math.pi + 1e-9 or a[-1] < math.pi - 1e-9:
-            raise ValueError(f"airfoil_table: {path}: alpha must cover -180..180 deg (got {alphas[0]:g}..{alphas[-1]:g})")
+            raise ValueError(f"airfoil_table: {path}: alpha must cover -180..180 deg "
+                             f"(got {alphas[0]:g}..{alphas[-1]:g})")
         self.alpha, self.mach, self.cl, self.cd = a, machs, cl, cd
         self._uniform_grids()
 
     def _uniform_grids(self) -> None:
-        """Steps of uniform grids, so that the kernel finds a cell by division, not bisection.
+        """Set the steps of uniform grids, so that the kernel finds a cell by division.
 
         An alpha grid whose nodes all lie on a uniform grid of its smallest step (TN-3361: 1 deg,
         SC1095: 2 deg) is refined onto it: linear interpolation in alpha between the old nodes
@@ -188,7 +196,8 @@ class TableAirfoil:
         self.c81 = table    # c_m is kept here; the dynamics do not use it
         self.alpha, self.mach, self.cl, self.cd = np.radians(alpha_deg), mach, cl, cd
 
-    def coefficients(self, alpha: np.ndarray, mach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def coefficients(self, alpha: np.ndarray,
+                     mach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         al = wrap(np.asarray(alpha, float))
         ia = np.clip(np.searchsorted(self.alpha, al) - 1, 0, self.alpha.size - 2)
         ta = (al - self.alpha[ia]) / (self.alpha[ia + 1] - self.alpha[ia])
@@ -241,7 +250,7 @@ def make_airfoil(p) -> BuiltinAirfoil | TableAirfoil:
 
 
 def resolve_data_path(name: str) -> Path:
-    """A table path as given, else relative to the package's shipped data directory."""
+    """Return a table path as given, else relative to the package's shipped data directory."""
     path = Path(name).expanduser()
     if path.exists():
         return path

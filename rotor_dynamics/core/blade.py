@@ -6,7 +6,8 @@ tip R; the segment between the hinges [e, e+Δe] is the seed's "Δe segment" (ap
 
 | seed        | code                      | meaning                                              |
 |-------------|---------------------------|------------------------------------------------------|
-| m_β, M_β, I_β (LFP) / m_ζ, M_ζ, I_ζ (FPL, FLP) | `m_out, M_out, I_out` | mass moments outboard of the outer hinge, about it |
+| m_β, M_β, I_β (LFP) | `m_out, M_out, I_out` | mass moments beyond the outer hinge, about it |
+| m_ζ, M_ζ, I_ζ (FPL, FLP) | `m_out, M_out, I_out` | the same for FPL and FLP              |
 | M_Δe, I_Δe  | `M_in, I_in` (`m_in` too) | segment between the hinges, about the inner hinge    |
 | e_ζ (LFP), e_β (FPL, FLP) | `e`         | hub centre to inner hinge                            |
 | Δe          | `de`                      | inner to outer hinge                                 |
@@ -28,10 +29,11 @@ _GL3_X, _GL3_W = np.polynomial.legendre.leggauss(3)
 class SegmentMass:
     m: float  # ∫ dm
     M: float  # ∫ ρ dm, about the segment's own inboard hinge
-    I: float  # ∫ ρ² dm
+    I: float  # ∫ ρ² dm  # noqa: E741 (the seed's I_β, I_ζ)
 
 
-def _mass_moments(radii: np.ndarray, mpl: np.ndarray, a: float, b: float, origin: float) -> SegmentMass:
+def _mass_moments(radii: np.ndarray, mpl: np.ndarray, a: float, b: float,
+                  origin: float) -> SegmentMass:
     """Exact moments of a piecewise-linear mass per length over [a, b] about `origin`."""
     if b <= a:
         return SegmentMass(0.0, 0.0, 0.0)
@@ -117,5 +119,6 @@ def elements(p: Mapping[str, Any], props: BladeProperties) -> Elements:
         ws.append(0.5 * (b - a) * w)
         ls.append(np.full(k, lift))
     r = np.concatenate(rs)
-    return Elements(r=r, rho=r - props.e_outer, width=np.concatenate(ws), lifting=np.concatenate(ls),
+    return Elements(r=r, rho=r - props.e_outer, width=np.concatenate(ws),
+                    lifting=np.concatenate(ls),
                     twist=twist_at(p, r))

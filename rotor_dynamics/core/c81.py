@@ -99,8 +99,11 @@ class _Lines:
         return out
 
     def values(self, count: int, first_start: int, first_max: int, what: str) -> list[float]:
-        """`count` F7 values: up to `first_max` from column `first_start` of the next line, then
-        continuation lines of up to 9 from column 8."""
+        """Read `count` F7 values.
+
+        Up to `first_max` from column `first_start` of the next line, then continuation lines of up
+        to 9 from column 8.
+        """
         number, line = self.read(what)
         out = self.fields(number, line, first_start, min(count, first_max), what)
         while len(out) < count:
@@ -139,7 +142,7 @@ def _table(src: _Lines, coefficient: str, n_mach: int, n_alpha: int) -> Coeffici
 
 
 def parse(text: str, path: str | Path = '<string>') -> C81Table:
-    """The C81 table in `text`; ValueError naming `path` and the line for a malformed table."""
+    """Parse the C81 table in `text`; ValueError naming `path` and the line if malformed."""
     src = _Lines(Path(path), text)
     number, head = src.read('the header (name and six counts)')
     counts = []
@@ -170,7 +173,7 @@ def parse(text: str, path: str | Path = '<string>') -> C81Table:
 
 
 def read(path: str | Path) -> C81Table:
-    """The C81 file at `path` (see `parse`)."""
+    """Read the C81 file at `path` (see `parse`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding='ascii', errors='strict')
@@ -184,7 +187,7 @@ def read(path: str | Path) -> C81Table:
 
 
 def bilinear(table: CoefficientTable, alpha_deg: np.ndarray, mach: np.ndarray) -> np.ndarray:
-    """The table's own bilinear interpolant in (alpha, Mach), clamped at both grids' ends."""
+    """Return the table's own bilinear interpolant in (alpha, Mach), clamped at the grids' ends."""
     a, m, v = table.alpha_deg, table.mach, table.values
     al = np.clip(np.asarray(alpha_deg, float), a[0], a[-1])
     ia = np.clip(np.searchsorted(a, al) - 1, 0, max(a.size - 2, 0))

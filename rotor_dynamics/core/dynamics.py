@@ -72,7 +72,10 @@ class HingeRestraints:
         rates, moments = list(p["lag_damper_rates"]), list(p["lag_damper_moments"])
         if rates and rates[0] > 0.0:
             rates, moments = [0.0] + rates, [0.0] + moments
-        stop = (lambda name, none: p[name][0] if p[name] else none)
+
+        def stop(name, none):
+            return p[name][0] if p[name] else none
+
         return cls(p["flap_spring"], p["lag_spring"], p["flap_damper"], p["lag_damper"],
                    p["flap_spring_reference"], p["lag_spring_reference"],
                    stop("droop_stop", -np.inf), stop("flap_stop", np.inf),
@@ -102,8 +105,10 @@ class HingeRestraints:
 
 
 def lag_damper_moment(rates, moments, zeta_d):
-    """The damper table's moment sign(ζ̇) M(|ζ̇|): piecewise linear through (rates, moments), which
-    start at (0, 0), extended past the last rate with the last segment's slope.
+    """Return the damper table's moment sign(ζ̇) M(|ζ̇|).
+
+    M is piecewise linear through (rates, moments), which start at (0, 0), extended past the last
+    rate with the last segment's slope.
     """
     x, m = np.asarray(rates, float), np.asarray(moments, float)
     a = np.abs(zeta_d)
@@ -120,16 +125,18 @@ def _seg(mass: SegmentMass, X0, X1, Y0, Y1):
 def inertial_acceleration(body: Body, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Bias (q̈ = 0) inertial acceleration of the body's points, a = B0 + ρ B1, minus gravity.
 
-    a_P = a_o + ω̇ × (r_H + r) + ω × (ω × (r_H + r)) + 2 ω × ∂r/∂t + ∂²r/∂t²   (eq. 5 differentiated)
+    a_P = a_o + ω̇ × (r_H + r) + ω × (ω × (r_H + r)) + 2 ω × ∂r/∂t + ∂²r/∂t²
+    (eq. 5 differentiated)
     """
     w, wd = motion.omega, motion.omega_dot
     arm = motion.hub_offset[None, :] + body.origin
     u = body.span
     wu = cross(body.omega, u)
     B0 = (motion.acceleration - motion.gravity)[None, :] + cross(wd[None, :], arm) \
-        + cross(w[None, :], cross(w[None, :], arm)) + 2.0 * cross(w[None, :], body.velocity) + body.acceleration
-    B1 = cross(wd[None, :], u) + cross(w[None, :], cross(w[None, :], u)) + 2.0 * cross(w[None, :], wu) \
-        + cross(body.omega_dot, u) + cross(body.omega, wu)
+        + cross(w[None, :], cross(w[None, :], arm)) + 2.0 * cross(w[None, :], body.velocity) \
+        + body.acceleration
+    B1 = cross(wd[None, :], u) + cross(w[None, :], cross(w[None, :], u)) \
+        + 2.0 * cross(w[None, :], wu) + cross(body.omega_dot, u) + cross(body.omega, wu)
     return B0, B1
 
 
@@ -148,7 +155,8 @@ class FlapLagSystem:
 
 def assemble(sequence: str, props: BladeProperties, restraints: HingeRestraints, motion: Motion,
              psi, Omega, Omega_dot, beta, zeta, beta_d, zeta_d,
-             theta=None, theta_d=None, theta_dd_c=None, K1: float = 0.0, K2: float = 0.0) -> FlapLagSystem:
+             theta=None, theta_d=None, theta_dd_c=None, K1: float = 0.0,
+             K2: float = 0.0) -> FlapLagSystem:
     """Mass matrix and right-hand side of the flap-lag equations for N blades (arrays (N,))."""
     n = psi.shape[0]
     zeros = np.zeros(n)
@@ -195,7 +203,8 @@ def solve2(Mm: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve N 2x2 systems in closed form (Cramer), (N, 2)."""
     a, b, c, d = Mm[:, 0, 0], Mm[:, 0, 1], Mm[:, 1, 0], Mm[:, 1, 1]
     det = a * d - b * c
-    return np.stack(((d * rhs[:, 0] - b * rhs[:, 1]) / det, (a * rhs[:, 1] - c * rhs[:, 0]) / det), -1)
+    return np.stack(((d * rhs[:, 0] - b * rhs[:, 1]) / det,
+                     (a * rhs[:, 1] - c * rhs[:, 0]) / det), -1)
 
 
 def generalized_force(body: Body, force: np.ndarray, rho: np.ndarray, jac=None) -> np.ndarray:

@@ -7,10 +7,10 @@ of rotation). The states are integrated with the blade states, in rotor time τ 
     M λ' + V L⁻¹ λ = (C_T, C_s, C_c)
 
 C_T = T/(ρπR²(ΩR)²) is the aerodynamic thrust coefficient (the rotor passes C_T/B²: momentum
-through the effective disc πB²R² of REFERENCE-DATA §1.5, so hover λ0 = √(C_T/2)/B), C_s and C_c the first-harmonic moments
-of the aerodynamic thrust, C_s = Σ dT (r/R) sin ψ /(ρπR²(ΩR)²), C_c likewise with cos ψ (so a
-positive C_c is more thrust over the rear of the disc). With this sign choice the apparent masses
-and the diagonal gains are positive, and the wake-skew coupling is antisymmetric:
+through the effective disc πB²R² of REFERENCE-DATA §1.5, so hover λ0 = √(C_T/2)/B), C_s and C_c the
+first-harmonic moments of the aerodynamic thrust, C_s = Σ dT (r/R) sin ψ /(ρπR²(ΩR)²), C_c likewise
+with cos ψ (so a positive C_c is more thrust over the rear of the disc). With this sign choice the
+apparent masses and the diagonal gains are positive, and the wake-skew coupling is antisymmetric:
 
     M = diag(8/(3π), 16/(45π), 16/(45π))
     L = [[1/2, 0, −15π/64 X], [0, 2(1+X²), 0], [15π/64 X, 0, 2(1−X²)]],  X = tan(χ/2)
@@ -49,17 +49,19 @@ MIN_FLOW = 1e-4  # keeps V_T away from zero at the instant of a start from rest
 def gain_matrix(chi: float) -> np.ndarray:
     X = math.tan(0.5 * chi)
     k = 15.0 * math.pi / 64.0 * X
-    return np.array([[0.5, 0.0, -k], [0.0, 2.0 * (1.0 + X * X), 0.0], [k, 0.0, 2.0 * (1.0 - X * X)]])
+    return np.array([[0.5, 0.0, -k], [0.0, 2.0 * (1.0 + X * X), 0.0],
+                     [k, 0.0, 2.0 * (1.0 - X * X)]])
 
 
 GROUND_MIN_HEIGHT = 0.5  # z/R below which the Cheeseman-Bennett factor is held (docs/equations.md)
 
 
 def ground_effect_strength(hub_height: float, radius: float) -> float:
-    """(R/4z)² of Cheeseman & Bennett (1955, ARC R&M 3021) for a hub `hub_height` m above flat
-    ground, with z held at GROUND_MIN_HEIGHT·R and above (their image-source estimate has no
-    meaning near z/R = 1/4, where it gives no induced velocity at all); 0 for a non-finite
-    height.
+    """Return (R/4z)² of Cheeseman & Bennett (1955, ARC R&M 3021).
+
+    For a hub `hub_height` m above flat ground, with z held at GROUND_MIN_HEIGHT·R and above (their
+    image-source estimate has no meaning near z/R = 1/4, where it gives no induced velocity at
+    all); 0 for a non-finite height.
     """
     if not math.isfinite(hub_height):
         return 0.0
@@ -68,8 +70,10 @@ def ground_effect_strength(hub_height: float, radius: float) -> float:
 
 
 def ground_factor(ge: float, lam0: float, mu: float) -> float:
-    """Cheeseman-Bennett k_G = 1 − (R/4z)² / (1 + (μ/λ0)²), the induced velocity at the disc over
-    that of the same wake out of ground effect; ge = (R/4z)² (exactly 1 for ge = 0).
+    """Return Cheeseman-Bennett k_G = 1 − (R/4z)² / (1 + (μ/λ0)²).
+
+    k_G is the induced velocity at the disc over that of the same wake out of ground effect;
+    ge = (R/4z)² (exactly 1 for ge = 0).
     """
     if ge == 0.0:
         return 1.0

@@ -27,7 +27,8 @@ import numpy as np
 # (kind, axis or length, sign, coordinate)
 CHAINS: dict[str, tuple[tuple, ...]] = {
     "LFP": (("T", "e"), ("R", 2, +1.0, "zeta"), ("INBOARD",), ("T", "de"), ("R", 0, -1.0, "beta")),
-    "FPL": (("T", "e"), ("R", 0, -1.0, "beta"), ("INBOARD",), ("T", "de"), ("R", 1, +1.0, "theta"), ("R", 2, +1.0, "zeta")),
+    "FPL": (("T", "e"), ("R", 0, -1.0, "beta"), ("INBOARD",), ("T", "de"), ("R", 1, +1.0, "theta"),
+            ("R", 2, +1.0, "zeta")),
     "FLP": (("T", "e"), ("R", 0, -1.0, "beta"), ("INBOARD",), ("T", "de"), ("R", 2, +1.0, "zeta")),
 }
 SEQUENCES = tuple(CHAINS)
@@ -62,11 +63,13 @@ class Body:
 
     def point_velocity(self, rho: np.ndarray) -> np.ndarray:
         """Relative velocity of points at distance rho (N, n) along the span: (N, n, 3)."""
-        return self.velocity[:, None, :] + rho[..., None] * cross(self.omega, self.span)[:, None, :]
+        return (self.velocity[:, None, :]
+                + rho[..., None] * cross(self.omega, self.span)[:, None, :])
 
 
 def chain(sequence: str, e: float, de: float, psi: np.ndarray, Omega: float, Omega_dot: float,
-          q: dict[str, np.ndarray], qd: dict[str, np.ndarray], qdd: dict[str, np.ndarray]) -> tuple[Body, Body]:
+          q: dict[str, np.ndarray], qd: dict[str, np.ndarray],
+          qdd: dict[str, np.ndarray]) -> tuple[Body, Body]:
     """Walk the joint chain of `sequence` for N blades; return (Δe segment body, outboard body).
 
     q, qd, qdd map 'beta', 'zeta', 'theta' to (N,) arrays; qdd holds only the accelerations that
@@ -75,7 +78,8 @@ def chain(sequence: str, e: float, de: float, psi: np.ndarray, Omega: float, Ome
     n = psi.shape[0]
     zero = np.zeros((n, 3))
     s, c = np.sin(psi), np.cos(psi)
-    axes = [np.stack((s, c, np.zeros(n)), -1), np.stack((-c, s, np.zeros(n)), -1), np.tile([0.0, 0.0, 1.0], (n, 1))]
+    axes = [np.stack((s, c, np.zeros(n)), -1), np.stack((-c, s, np.zeros(n)), -1),
+            np.tile([0.0, 0.0, 1.0], (n, 1))]
     omega = np.tile([0.0, 0.0, -Omega], (n, 1))
     omega_dot = np.tile([0.0, 0.0, -Omega_dot], (n, 1))
     origin, vel, acc = zero, zero, zero
@@ -94,7 +98,8 @@ def chain(sequence: str, e: float, de: float, psi: np.ndarray, Omega: float, Ome
             a = sign * axes[k]
             ang = sign * q[name]
             rate = qd[name][:, None] * a  # φ̇ times the joint axis
-            omega_dot = omega_dot + qdd[name][:, None] * a + cross(omega, rate)  # the axis turns with its parent
+            # the axis turns with its parent
+            omega_dot = omega_dot + qdd[name][:, None] * a + cross(omega, rate)
             omega = omega + rate
             i, j = (k + 1) % 3, (k + 2) % 3
             cs, sn = np.cos(ang)[:, None], np.sin(ang)[:, None]

@@ -24,8 +24,8 @@ import numpy as np
 
 from . import inflow as inflow_mod
 from . import kernel as K
-from .airfoil import (BLEND_WIDTH, MACH_ONSET, MACH_ONSET_WIDTH, REVERSE_STALL_ANGLE, STALL_ANGLE, TableAirfoil,
-                      compressibility, make_airfoil)
+from .airfoil import (BLEND_WIDTH, MACH_ONSET, MACH_ONSET_WIDTH, REVERSE_STALL_ANGLE, STALL_ANGLE,
+                      TableAirfoil, compressibility, make_airfoil)
 from .blade import BladeProperties, blade_properties, elements
 from .dynamics import FlapLagSystem, HingeRestraints, Motion, assemble, generalized_force, solve2
 from .kinematics import cross, dot
@@ -124,19 +124,26 @@ class Rotor:
         cfg[K.C_KB], cfg[K.C_KZ], cfg[K.C_CB], cfg[K.C_CZ] = r.K_beta, r.K_zeta, r.C_beta, r.C_zeta
         cfg[K.C_IDRIVE] = p["drivetrain_inertia"]
         cfg[K.C_BREF], cfg[K.C_ZREF], cfg[K.C_KSTOP] = r.beta_ref, r.zeta_ref, r.stop_stiffness
-        cfg[K.C_BMIN], cfg[K.C_BMAX], cfg[K.C_ZMIN], cfg[K.C_ZMAX] = r.beta_min, r.beta_max, r.zeta_min, r.zeta_max
+        cfg[K.C_BMIN], cfg[K.C_BMAX], cfg[K.C_ZMIN], cfg[K.C_ZMAX] = (r.beta_min, r.beta_max,
+                                                                      r.zeta_min, r.zeta_max)
         nd = len(r.damper_rates)
         cfg[K.C_NDAMP] = nd
         cfg[K.NC:K.NC + nd], cfg[K.NC + nd:] = r.damper_rates, r.damper_moments
-        cfg[K.C_K1], cfg[K.C_K2], cfg[K.C_VPO] = p["pitch_flap_coupling"], p["pitch_lag_coupling"], p["lag_hinge_pitch_offset"]
-        cfg[K.C_R], cfg[K.C_CHORD], cfg[K.C_RHO], cfg[K.C_SOUND] = self.R, p["chord"], p["air_density"], p["speed_of_sound"]
+        cfg[K.C_K1], cfg[K.C_K2], cfg[K.C_VPO] = (p["pitch_flap_coupling"],
+                                                  p["pitch_lag_coupling"],
+                                                  p["lag_hinge_pitch_offset"])
+        cfg[K.C_R], cfg[K.C_CHORD], cfg[K.C_RHO], cfg[K.C_SOUND] = (self.R, p["chord"],
+                                                                    p["air_density"],
+                                                                    p["speed_of_sound"])
         cfg[K.C_LIFT] = p["lift_curve_slope"]
         cfg[K.C_D0], cfg[K.C_D1], cfg[K.C_D2] = p["drag_coefficients"]
         cfg[K.C_LX:K.C_LZ + 1] = self._hub_offset
-        cfg[K.C_STALL], cfg[K.C_RSTALL], cfg[K.C_BLEND] = STALL_ANGLE, REVERSE_STALL_ANGLE, BLEND_WIDTH
+        cfg[K.C_STALL], cfg[K.C_RSTALL], cfg[K.C_BLEND] = (STALL_ANGLE, REVERSE_STALL_ANGLE,
+                                                           BLEND_WIDTH)
         cfg[K.C_TIPB2] = p["tip_loss_factor"] ** 2
         comp = compressibility(p)   # built-in airfoil's Mach factors; inf thresholds: exactly off
-        cfg[K.C_MACH_ON], cfg[K.C_MACH_INV_WIDTH] = (MACH_ONSET, 1.0 / MACH_ONSET_WIDTH) if comp else (math.inf, 1.0)
+        cfg[K.C_MACH_ON], cfg[K.C_MACH_INV_WIDTH] = ((MACH_ONSET, 1.0 / MACH_ONSET_WIDTH) if comp
+                                                     else (math.inf, 1.0))
         cfg[K.C_MACH_LIMIT], cfg[K.C_MACH_CRIT] = comp if comp else (0.0, math.inf)
         table = isinstance(self.airfoil, TableAirfoil)
         self._cfg = cfg
@@ -158,7 +165,8 @@ class Rotor:
         self._elem = rows
         if table:
             af = self.airfoil
-            self._table = (af.alpha.copy(), af.mach.copy(), np.ascontiguousarray(af.cl), np.ascontiguousarray(af.cd))
+            self._table = (af.alpha.copy(), af.mach.copy(), np.ascontiguousarray(af.cl),
+                           np.ascontiguousarray(af.cd))
             # uniform grids: the kernel finds the cell by division (TableAirfoil._uniform_grids)
             cfg[K.C_TAB_A0], cfg[K.C_TAB_M0] = af.alpha[0], af.mach[0]
             cfg[K.C_TAB_INV_DA] = 1.0 / af.alpha_step if af.alpha_step > 0.0 else 0.0
@@ -177,7 +185,8 @@ class Rotor:
         out[K.U_WD:K.U_WD + 3] = m.omega_dot
         out[K.U_G:K.U_G + 3] = m.gravity
         out[K.U_OM], out[K.U_OMD] = u.rotor_speed, u.rotor_accel
-        out[K.U_TH0], out[K.U_A1S], out[K.U_B1S] = u.collective, u.lateral_cyclic, u.longitudinal_cyclic
+        out[K.U_TH0], out[K.U_A1S], out[K.U_B1S] = (u.collective, u.lateral_cyclic,
+                                                    u.longitudinal_cyclic)
         out[K.U_RATES:K.U_RATES + 3] = u.control_rates
         out[K.U_ACCS:K.U_ACCS + 3] = u.control_accels
         out[K.U_WIND:K.U_WIND + 3] = u.wind
@@ -187,13 +196,17 @@ class Rotor:
 
     @staticmethod
     def inputs_from_vector(row: np.ndarray) -> "RotorInputs":
-        motion = Motion(velocity=row[K.U_V:K.U_V + 3].copy(), acceleration=row[K.U_A:K.U_A + 3].copy(),
+        motion = Motion(velocity=row[K.U_V:K.U_V + 3].copy(),
+                        acceleration=row[K.U_A:K.U_A + 3].copy(),
                         omega=row[K.U_W:K.U_W + 3].copy(), omega_dot=row[K.U_WD:K.U_WD + 3].copy(),
                         gravity=row[K.U_G:K.U_G + 3].copy())
-        return RotorInputs(motion=motion, rotor_speed=float(row[K.U_OM]), rotor_accel=float(row[K.U_OMD]),
+        return RotorInputs(motion=motion, rotor_speed=float(row[K.U_OM]),
+                           rotor_accel=float(row[K.U_OMD]),
                            collective=float(row[K.U_TH0]), lateral_cyclic=float(row[K.U_A1S]),
-                           longitudinal_cyclic=float(row[K.U_B1S]), control_rates=row[K.U_RATES:K.U_RATES + 3].copy(),
-                           control_accels=row[K.U_ACCS:K.U_ACCS + 3].copy(), wind=row[K.U_WIND:K.U_WIND + 3].copy(),
+                           longitudinal_cyclic=float(row[K.U_B1S]),
+                           control_rates=row[K.U_RATES:K.U_RATES + 3].copy(),
+                           control_accels=row[K.U_ACCS:K.U_ACCS + 3].copy(),
+                           wind=row[K.U_WIND:K.U_WIND + 3].copy(),
                            drive_torque=float(row[K.U_QDRIVE]), ground_effect=float(row[K.U_GE]))
 
     def fast_evaluate(self, y: np.ndarray, u_row: np.ndarray, loads: bool = True):
@@ -202,13 +215,18 @@ class Rotor:
         out = np.zeros(K.NO)
         pitch = np.empty((2, self.N))
         K.evaluate(self._icfg, self._cfg, self._elem, *self._table, np.ascontiguousarray(y, float),
-                   np.ascontiguousarray(u_row, float), dy, out, pitch, loads, np.empty((K.NW, self._elem.shape[1])))
+                   np.ascontiguousarray(u_row, float), dy, out, pitch, loads,
+                   np.empty((K.NW, self._elem.shape[1])))
         return dy, out, pitch
 
     def integrate(self, y: np.ndarray, dt: float, n: int, U: np.ndarray) -> np.ndarray:
-        """n RK4 steps of dt with input rows U (2n + 1 rows at t0, t0 + dt/2, ..., t0 + n dt)."""
+        """Take n RK4 steps of dt with input rows U.
+
+        U has 2n + 1 rows, at t0, t0 + dt/2, ..., t0 + n dt.
+        """
         if self.use_kernel:
-            return K.integrate(self._icfg, self._cfg, self._elem, *self._table, np.ascontiguousarray(y, float),
+            return K.integrate(self._icfg, self._cfg, self._elem, *self._table,
+                               np.ascontiguousarray(y, float),
                                float(dt), int(n), np.ascontiguousarray(U, float))
         rows = [self.inputs_from_vector(r) for r in U]
         for k in range(n):
@@ -235,7 +253,7 @@ class Rotor:
 
     def equilibrium_state(self, u: "RotorInputs", azimuth: float = 0.0, settle_revs: float = 3.0,
                           iterations: int = 30) -> np.ndarray:
-        """The blades' steady (rotor-fixed) equilibrium for inputs u, all blades alike.
+        """Return the blades' steady (rotor-fixed) equilibrium for inputs u, all blades alike.
 
         Newton on (β, ζ, λ0) with β̇ = ζ̇ = 0 so that the blade-averaged β̈, ζ̈ and λ̇0 vanish. In
         hover with the shaft vertical this is the exact periodic solution (coning, mean lag,
@@ -245,24 +263,27 @@ class Rotor:
         polishes the physical root rather than wandering to a stalled one; steps are limited and
         backtracked on the scaled residual. Falls back to `initial_state` if it does not converge.
         """
-        if self.free:   # the blades' equilibrium at Ω = u.rotor_speed held (Ω̇ = 0), then Ω appended
+        if self.free:   # the blades' equilibrium at Ω = u.rotor_speed held (Ω̇ = 0), Ω appended
             twin = Rotor({**self.params, "rotor_speed_mode": "prescribed"})
             twin.hub_offset = self.hub_offset
             twin.use_kernel = self.use_kernel
-            return np.append(twin.equilibrium_state(u, azimuth, settle_revs, iterations), u.rotor_speed)
+            return np.append(twin.equilibrium_state(u, azimuth, settle_revs, iterations),
+                             u.rotor_speed)
         N = self.N
         y0 = self.initial_state(azimuth)
         Om = abs(u.rotor_speed)
         model = self.params["inflow_model"] if self.params["air_density"] > 0.0 else "prescribed"
         free = [0, 1, 2] if model != "prescribed" else [0, 1]
-        scale = np.array([1.0 / max(Om, 1.0) ** 2, 1.0 / max(Om, 1.0) ** 2, 1.0 / max(Om, 1.0)])[free]
+        scale = np.array([1.0 / max(Om, 1.0) ** 2, 1.0 / max(Om, 1.0) ** 2,
+                          1.0 / max(Om, 1.0)])[free]
 
         def residual(x):
             y = y0.copy()
             y[:N], y[N:2 * N] = x[0], x[1]
             y[4 * N + 1] = x[2]
             dy = self.derivatives(y, u)
-            return scale * np.array([dy[2 * N:3 * N].mean(), dy[3 * N:4 * N].mean(), dy[4 * N + 1]])[free]
+            return scale * np.array([dy[2 * N:3 * N].mean(), dy[3 * N:4 * N].mean(),
+                                     dy[4 * N + 1]])[free]
 
         y = y0
         if Om > 0.0 and settle_revs > 0.0:
@@ -312,7 +333,8 @@ class Rotor:
         c, s = np.cos(psi_k), np.sin(psi_k)
         theta = u.collective - A * c - B * s - K1 * beta - K2 * zeta
         theta_d = dt0 - (dA + B * Om) * c - (dB - A * Om) * s - K1 * beta_d - K2 * zeta_d
-        theta_dd_c = ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om**2) * c - (ddB - 2 * dA * Om - A * Omd - B * Om**2) * s
+        theta_dd_c = (ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om**2) * c
+                      - (ddB - 2 * dA * Om - A * Omd - B * Om**2) * s)
         return theta, theta_d, theta_dd_c
 
     # -- right-hand side ------------------------------------------------------------------
@@ -324,9 +346,11 @@ class Rotor:
         fpl = self.sequence == "FPL"
         vpo = p["lag_hinge_pitch_offset"]
         motion = replace(u.motion, hub_offset=self.hub_offset)
-        sysm = assemble(self.sequence, self.props, self.restraints, motion, psi_k, u.rotor_speed, u.rotor_accel,
+        sysm = assemble(self.sequence, self.props, self.restraints, motion, psi_k, u.rotor_speed,
+                        u.rotor_accel,
                         beta, zeta, beta_d, zeta_d,
-                        theta - vpo if fpl else None, theta_d if fpl else None, theta_dd_c if fpl else None,
+                        theta - vpo if fpl else None, theta_d if fpl else None,
+                        theta_dd_c if fpl else None,
                         p["pitch_flap_coupling"], p["pitch_lag_coupling"])
         ob = sysm.outboard
         Om = u.rotor_speed
@@ -344,7 +368,8 @@ class Rotor:
             vel = ob.point_velocity(np.broadcast_to(rho_e, (self.N, rho_e.size))) \
                 + motion.velocity + cross(motion.omega, self.hub_offset + pos)
             xr = el.r / self.R
-            lam_i = lam[0] + xr[None, :] * (lam[1] * np.sin(psi_k)[:, None] + lam[2] * np.cos(psi_k)[:, None])
+            lam_i = lam[0] + xr[None, :] * (lam[1] * np.sin(psi_k)[:, None]
+                                            + lam[2] * np.cos(psi_k)[:, None])
             air = u.wind[None, None, :] + (OmR * lam_i)[..., None] * np.array([0.0, 0.0, 1.0])
             rel = vel - air                                   # blade relative to the air
             tx, nz = ob.axes[0][:, None, :], ob.axes[2][:, None, :]
@@ -359,8 +384,8 @@ class Rotor:
             qdyn = 0.5 * rho_air * p["chord"] * el.width[None, :] * U        # ½ρU²c dr / U
             dL = qdyn * cl * el.lifting[None, :]
             dD = qdyn * cd
-            # F = −dD1 t − dL1 n with dD1 = dD cos φ − dL sin φ, dL1 = dL cos φ + dD sin φ (48, 50, C7),
-            # written with U cos φ = u_T, U sin φ = u_P so that U = 0 is harmless.
+            # F = −dD1 t − dL1 n with dD1 = dD cos φ − dL sin φ, dL1 = dL cos φ + dD sin φ (48, 50,
+            # C7), written with U cos φ = u_T, U sin φ = u_P so that U = 0 is harmless.
             D1 = dD * uT - dL * uP
             L1 = dL * uT + dD * uP
             force = -D1[..., None] * tx - L1[..., None] * nz
@@ -368,7 +393,8 @@ class Rotor:
             force = np.zeros_like(pos)
             alpha = np.zeros(pos.shape[:2])
             mach = np.zeros(pos.shape[:2])
-        q_aero = generalized_force(ob, force, rho_e, sysm.coupled_out)          # eqs. 39b-c → 52-53, C9-C10, C14-C15
+        # eqs. 39b-c → 52-53, C9-C10, C14-C15
+        q_aero = generalized_force(ob, force, rho_e, sysm.coupled_out)
         acc = solve2(sysm.mass_matrix, sysm.rhs + q_aero)
 
         # Inflow forcing from the aerodynamic thrust (−z) and its first harmonics.
@@ -380,11 +406,13 @@ class Rotor:
         Cc = (dT * xr[None, :] * np.cos(psi_k)[:, None]).sum() / norm
         coeffs = np.array([CT, Cs, Cc])
         model = p["inflow_model"] if rho_air > 0.0 else "prescribed"
-        # Momentum through the effective disc πB²R² (tip loss, REFERENCE-DATA §1.5): hover λ0 = √(C_T/2)/B.
+        # Momentum through the effective disc πB²R² (tip loss, REFERENCE-DATA §1.5):
+        # hover λ0 = √(C_T/2)/B.
         forcing = coeffs * np.array([1.0 / p["tip_loss_factor"] ** 2, 1.0, 1.0])
         lam_dot = inflow_mod.inflow_rates(model, lam, forcing, mu, lam_free, abs(Om),
                                           math.sqrt(p["tip_loss_factor"] ** 2), u.ground_effect)
-        return Evaluation(sysm, acc, theta, theta_d, psi_k, force, pos, alpha, mach, q_aero, coeffs, lam_dot, mu, lam_free)
+        return Evaluation(sysm, acc, theta, theta_d, psi_k, force, pos, alpha, mach, q_aero,
+                          coeffs, lam_dot, mu, lam_free)
 
     def derivatives(self, y: np.ndarray, u: RotorInputs) -> np.ndarray:
         """dy/dt: the pure right-hand side (no state is kept between calls)."""
@@ -392,7 +420,7 @@ class Rotor:
         return self._pack(y, self.evaluate(y, u), u)
 
     def resolve(self, y: np.ndarray, u: RotorInputs) -> RotorInputs:
-        """u with the free rotor speed's Ω (the state) and Ω̇; u itself when Ω is prescribed.
+        """Return u with the free rotor speed's Ω (the state) and Ω̇; u itself if Ω is prescribed.
 
         Shaft balance I_d Ω̇ = Q_drive − Q_blades, Q_blades = +M_z of the Newton-Euler hub loads
         (`hub_loads`), solved together with the blade equations: given the state, the blade
@@ -422,11 +450,12 @@ class Rotor:
 
     # -- integrator -----------------------------------------------------------------------
     def time_step(self, rotor_speed: float) -> float:
-        """dt for one azimuth step (a 5 ms cap keeps a stopped rotor integrable)."""
+        """Return dt for one azimuth step (a 5 ms cap keeps a stopped rotor integrable)."""
         step = self.params["azimuth_step"]
         return step / abs(rotor_speed) if abs(rotor_speed) > step / 0.005 else 0.005
 
-    def step(self, y: np.ndarray, t: float, dt: float, inputs: Callable[[float], RotorInputs]) -> np.ndarray:
+    def step(self, y: np.ndarray, t: float, dt: float,
+             inputs: Callable[[float], RotorInputs]) -> np.ndarray:
         """One classical RK4 step from t to t + dt, inputs sampled at t, t + dt/2, t + dt."""
         u0, um, u1 = inputs(t), inputs(t + 0.5 * dt), inputs(t + dt)
         k1 = self.derivatives(y, u0)
@@ -439,7 +468,7 @@ class Rotor:
 
     # -- hub loads ------------------------------------------------------------------------
     def hub_loads(self, y: np.ndarray, u: RotorInputs, ev: Evaluation | None = None) -> HubLoads:
-        """Newton-Euler per blade: F = Σ(dF_aero + dm g − dm a), M = Σ r × (…) about the hub centre.
+        """Newton-Euler per blade: F = Σ(dF_aero + dm g − dm a), M = Σ r×(…) about the hub centre.
 
         With the free rotor speed, u is resolved first (`resolve`); a given ev must come from it.
         """
@@ -453,7 +482,8 @@ class Rotor:
         force = ev.element_force.sum(axis=(0, 1))
         moment = cross(ev.element_pos, ev.element_force).sum(axis=(0, 1))
         aero_f, aero_m = force.copy(), moment.copy()
-        for body, (B0, B1), jac, mass in ((s.outboard, s.bias_out, s.coupled_out, self.props.outer),
+        for body, (B0, B1), jac, mass in ((s.outboard, s.bias_out, s.coupled_out,
+                                           self.props.outer),
                                           (s.inboard, s.bias_in, s.inboard.jac, self.props.inner)):
             X0, X1 = B0.copy(), B1.copy()  # a − g = bias + Σ Ĵ q̈
             for name, (J0, J1) in jac.items():
@@ -462,6 +492,8 @@ class Rotor:
                     X1 += J1 * qdd[name][:, None]
             o, uu = body.origin, body.span
             force = force - (mass.m * X0 + mass.M * X1).sum(0)
-            moment = moment - (mass.m * cross(o, X0) + mass.M * (cross(o, X1) + cross(uu, X0)) + mass.I * cross(uu, X1)).sum(0)
+            moment = moment - (mass.m * cross(o, X0) + mass.M * (cross(o, X1) + cross(uu, X0))
+                               + mass.I * cross(uu, X1)).sum(0)
         torque = float(moment[2])
-        return HubLoads(force, moment, aero_f, aero_m, float(-force[2]), torque, torque * u.rotor_speed)
+        return HubLoads(force, moment, aero_f, aero_m, float(-force[2]), torque,
+                        torque * u.rotor_speed)
