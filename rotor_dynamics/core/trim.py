@@ -2,7 +2,8 @@
 
     >>> from rotor_dynamics.config import load_parameters
     >>> from rotor_dynamics.core.trim import FlightCondition, trim
-    >>> res = trim(load_parameters(["uh60"]), FlightCondition(speed=61.7, weight=71_172.0, drag_area=2.3))
+    >>> res = trim(load_parameters(["uh60"]),
+    ...            FlightCondition(speed=61.7, weight=71_172.0, drag_area=2.3))
     >>> res.collective, res.longitudinal_cyclic, res.pitch, res.aero_thrust, res.converged
 
 Public API (stable; used by the demo, the modes CLI and the tests)
@@ -26,7 +27,7 @@ The rotor is trimmed *alone*: there is no fuselage, tail rotor or stabilator mod
 the aircraft contributes its mass and, optionally, an isotropic parasite drag
 ``½ ρ f |v| v`` (``drag_area`` f, m²). In the default *free-attitude* mode the unknowns are
 
-    x = (θ0, A1s, B1s, pitch, roll)     (collective, lateral and longitudinal cyclic, fuselage attitude)
+    x = (θ0, A1s, B1s, pitch, roll)    (collective, lateral and longitudinal cyclic, attitude)
 
 and the five equations are
 
@@ -52,12 +53,12 @@ Steady flight (all inputs in REP-103 frames)
 The aircraft flies along its heading (world x, ENU) at horizontal speed ``speed`` and vertical
 speed ``climb_rate``; attitude is pitch θ (nose up positive) and roll φ (right wing down positive),
 ``R = Rz(0) Ry(−θ) Rx(φ)`` body (FLU) → world. Body rates are ``ω = Rᵀ (0, 0, turn_rate) +
-body_rates`` (turn_rate > 0 turns left, body_rates in FLU: a nose-up pull-up has body_rates[1] < 0),
-and the acceleration is that of motion steady in body axes, ``a = ω × v``, plus ``acceleration``
-(heading frame) if given: a level turn has its centripetal acceleration, a pull-up its normal load
-factor, a speed change its dV/dt (quasi-steady: the rotor is trimmed as if that acceleration
-lasted). `flight_state` returns exactly these
-quantities, so a generated odometry/IMU sequence is consistent with the trim (the demo uses it).
+body_rates`` (turn_rate > 0 turns left, body_rates in FLU: a nose-up pull-up has
+body_rates[1] < 0), and the acceleration is that of motion steady in body axes, ``a = ω × v``, plus
+``acceleration`` (heading frame) if given: a level turn has its centripetal acceleration, a pull-up
+its normal load factor, a speed change its dV/dt (quasi-steady: the rotor is trimmed as if that
+acceleration lasted). `flight_state` returns exactly these quantities, so a generated odometry/IMU
+sequence is consistent with the trim (the demo uses it).
 
 Method
 ------
@@ -93,7 +94,8 @@ from .blade import twist_at
 from .kernel import O_F as K_O_F, O_FA as K_O_FA, O_M as K_O_M
 
 __all__ = ["FlightCondition", "FlightState", "TrimResult", "trim", "hover_trim", "hover_attitude",
-           "flight_state", "attitude_matrix", "attitude_quaternion", "quat_multiply", "KNOT", "POUND"]
+           "flight_state", "attitude_matrix", "attitude_quaternion", "quat_multiply", "KNOT",
+           "POUND"]
 
 _DEBUG = bool(__import__("os").environ.get("ROTOR_DYNAMICS_TRIM_DEBUG"))
 KNOT = 0.514444      # m/s
@@ -131,7 +133,7 @@ class TrimResult:
     evaluations: int
     state: np.ndarray               # rotor state at the end of the last averaging window
     inputs: RotorInputs             # the constant core inputs of the solution
-    hub_force: np.ndarray           # mean, published hub frame (x fwd, y left, z up along the shaft)
+    hub_force: np.ndarray           # mean, published hub frame (x fwd, y left, z up the shaft)
     hub_moment: np.ndarray          # mean, published hub frame, about the hub centre
     body_force: np.ndarray          # mean hub force in the base frame (FLU)
     thrust: float                   # mean hub thrust along the shaft (aerodynamic + blade inertia)
@@ -141,7 +143,7 @@ class TrimResult:
     power: float
     coning: float                   # a0
     a1: float                       # longitudinal flapping, positive disc tilted aft (rel. shaft)
-    b1: float                       # lateral flapping, positive disc tilted to ψ = 90° (rel. shaft)
+    b1: float                       # lateral flapping, positive disc tilted to ψ = 90°, rel. shaft
     mean_lag: float
     inflow: np.ndarray              # mean (λ0, λs, λc)
     advance_ratio: float
@@ -172,7 +174,7 @@ def attitude_matrix(pitch: float, roll: float, yaw: float = 0.0) -> np.ndarray:
 
 
 def attitude_quaternion(pitch: float, roll: float, yaw: float = 0.0) -> np.ndarray:
-    """The quaternion (x, y, z, w) of `attitude_matrix` (as in nav_msgs/Odometry)."""
+    """Return the quaternion (x, y, z, w) of `attitude_matrix` (as in nav_msgs/Odometry)."""
     hz, hy, hx = 0.5 * yaw, -0.5 * pitch, 0.5 * roll
     qz = np.array([0.0, 0.0, math.sin(hz), math.cos(hz)])
     qy = np.array([0.0, math.sin(hy), 0.0, math.cos(hy)])
@@ -201,7 +203,8 @@ class FlightState:
     specific_force: np.ndarray    # f = a − g, body frame (what a REP-145 IMU at the c.g. reads)
 
 
-def flight_state(fc: FlightCondition, pitch: float, roll: float, gravity: float = 9.80665) -> FlightState:
+def flight_state(fc: FlightCondition, pitch: float, roll: float,
+                 gravity: float = 9.80665) -> FlightState:
     R = attitude_matrix(pitch, roll)
     v_world = np.array([fc.speed, 0.0, fc.climb_rate])
     v = R.T @ v_world
@@ -230,10 +233,13 @@ class _Model:
     def inputs(self, controls, fs: FlightState) -> RotorInputs:
         F = self.frame
         motion = Motion(velocity=F.polar(fs.velocity), acceleration=F.polar(fs.specific_force),
-                        omega=F.axial(fs.angular_velocity), omega_dot=np.zeros(3), gravity=np.zeros(3))
+                        omega=F.axial(fs.angular_velocity), omega_dot=np.zeros(3),
+                        gravity=np.zeros(3))
         th0, a1s, b1s = controls
-        return RotorInputs(motion=motion, rotor_speed=self.Omega, rotor_accel=0.0, collective=float(th0),
-                           lateral_cyclic=F.lateral_cyclic(float(a1s)), longitudinal_cyclic=float(b1s),
+        return RotorInputs(motion=motion, rotor_speed=self.Omega, rotor_accel=0.0,
+                           collective=float(th0),
+                           lateral_cyclic=F.lateral_cyclic(float(a1s)),
+                           longitudinal_cyclic=float(b1s),
                            control_rates=np.zeros(3))
 
     def advance(self, y: np.ndarray, u: RotorInputs, n: int) -> np.ndarray:
@@ -280,7 +286,8 @@ class _Model:
             torque += loads.torque
         beta, zeta = ys[:, :N], ys[:, N:2 * N]
         psi_k = ys[:, 4 * N][:, None] + self.rotor.blade_offsets[None, :]
-        stats = dict(force=F / n, moment=M / n, aero_force=Fa / n, thrust=thrust / n, torque=torque / n,
+        stats = dict(force=F / n, moment=M / n, aero_force=Fa / n, thrust=thrust / n,
+                     torque=torque / n,
                      coning=float(beta.mean()),
                      a1=float(-2.0 * (beta * np.cos(psi_k)).mean()),
                      b1=float(-2.0 * (beta * np.sin(psi_k)).mean()),
@@ -314,7 +321,8 @@ class _Model:
             gains = [1.0 / N] + [2.0 / N] * (len(basis_now) - 1)
             # current coordinates and fixed-frame rates
             c_now = [g * float(np.dot(q, b)) for g, b in zip(gains, basis_now)]
-            c_mean = [g * float(np.mean(np.sum(q_hist * b, axis=1))) for g, b in zip(gains, basis_hist)]
+            c_mean = [g * float(np.mean(np.sum(q_hist * b, axis=1)))
+                      for g, b in zip(gains, basis_hist)]
             cd_now = [g * float(np.dot(qd, b)) for g, b in zip(gains, basis_now)]
             for i, b in enumerate(basis_now):
                 new_q += (c_mean[i] - c_now[i]) * b
@@ -322,7 +330,8 @@ class _Model:
             new_qd -= cd_now[0] * basis_now[0]
             if N >= 3:
                 cc, cs = c_mean[1], c_mean[2]
-                new_qd += (Om * cs - cd_now[1]) * basis_now[1] + (-Om * cc - cd_now[2]) * basis_now[2]
+                new_qd += ((Om * cs - cd_now[1]) * basis_now[1]
+                           + (-Om * cc - cd_now[2]) * basis_now[2])
             y[off:off + N], y[2 * N + off:2 * N + off + N] = new_q, new_qd
         return y
 
@@ -355,7 +364,8 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
         raise ValueError("fixed-attitude trim needs a thrust or a weight")
     W = float(fc.weight if fc.weight is not None else fc.thrust)
     R = model.rotor.R
-    shaft_axis_body = model.frame.T.T @ (model.frame.M @ np.array([0.0, 0.0, -1.0]))  # hub-body −z in FLU
+    # hub-body −z in FLU
+    shaft_axis_body = model.frame.T.T @ (model.frame.M @ np.array([0.0, 0.0, -1.0]))
 
     def attitude_of(x):
         return (x[3], x[4]) if not fixed else fc.attitude
@@ -376,7 +386,8 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
         else:
             eq_m = np.array([st["a1"], st["b1"]])
         if fixed:
-            T_req = fc.thrust if fc.thrust is not None else float(_required_force(model, fc, fs) @ shaft_axis_body)
+            T_req = (fc.thrust if fc.thrust is not None
+                     else float(_required_force(model, fc, fs) @ shaft_axis_body))
             r = np.concatenate([[(st["thrust"] - T_req) / W], eq_m])
         else:
             r = np.concatenate([(F_body - _required_force(model, fc, fs)) / W, eq_m])
@@ -390,19 +401,23 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
     # initial guess
     n_x = 3 if fixed else 5
     if guess is not None:
-        x = np.array([guess.collective, guess.lateral_cyclic, guess.longitudinal_cyclic, guess.pitch, guess.roll])
-        # move the previous solution by the change of the simple estimate between the two conditions
+        x = np.array([guess.collective, guess.lateral_cyclic, guess.longitudinal_cyclic,
+                      guess.pitch, guess.roll])
+        # move the previous solution by the change of the simple estimate between the two
+        # conditions
         gfc = guess.condition
         W_old = float(gfc.weight if gfc.weight is not None else (gfc.thrust or W))
         x = (x + _initial_guess(model, fc, W) - _initial_guess(model, gfc, W_old))[:n_x]
         y = guess.state.copy()
-        J = guess.jacobian.copy() if guess.jacobian is not None and guess.jacobian.shape == (n_x, n_x) else None
+        J = (guess.jacobian.copy()
+             if guess.jacobian is not None and guess.jacobian.shape == (n_x, n_x) else None)
         warm = 2
     else:
         x = _initial_guess(model, fc, W)[:n_x]
         y = model.rotor.initial_state()
-        y[4 * model.rotor.N + 1] = max(math.sqrt(max(W, 0.0) / (2.0 * max(p["air_density"], 1e-9) * model.rotor.area))
-                                       / (model.Omega * R), 1e-3) if p["air_density"] > 0 else p["inflow_ratio"]
+        y[4 * model.rotor.N + 1] = (
+            max(math.sqrt(max(W, 0.0) / (2.0 * max(p["air_density"], 1e-9) * model.rotor.area))
+                / (model.Omega * R), 1e-3) if p["air_density"] > 0 else p["inflow_ratio"])
         J = None
         warm = 3
     # bring the starting state near its periodic steady state
@@ -422,7 +437,8 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
     while not done(r) and iterations < max_iterations:
         iterations += 1
         if _DEBUG:
-            print(f"trim: it {iterations} x={np.round(np.degrees(x), 3)} |r|={np.max(np.abs(r)):.2e} r={np.round(r, 5)}")
+            print(f"trim: it {iterations} x={np.round(np.degrees(x), 3)} "
+                  f"|r|={np.max(np.abs(r)):.2e} r={np.round(r, 5)}")
             if J is not None:
                 print(np.round(J, 3))
         if J is None:
@@ -476,7 +492,8 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
     return TrimResult(
         collective=float(x[0]), lateral_cyclic=float(x[1]), longitudinal_cyclic=float(x[2]),
         pitch=float(pitch), roll=float(roll), converged=done(r), residual=r, iterations=iterations,
-        evaluations=evaluations, state=y_end, inputs=u, hub_force=model.frame.force_out(st["force"]),
+        evaluations=evaluations, state=y_end, inputs=u,
+        hub_force=model.frame.force_out(st["force"]),
         hub_moment=M_out, body_force=F_body, thrust=float(st["thrust"]), aero_thrust=aero_T,
         thrust_coefficient=aero_T / (rho * model.rotor.area * OmR**2) if rho > 0 else 0.0,
         torque=float(st["torque"]), power=float(st["torque"]) * model.Omega, coning=st["coning"],
@@ -517,7 +534,8 @@ def hover_attitude(params: Mapping[str, Any]) -> tuple[float, float]:
     angles are found by Newton's method on the disc-plane components of gravity in hub axes.
     """
     p = validate(params)
-    frame = HubFrame(p["shaft_tilt_forward"], p["shaft_tilt_lateral"], p["rotation_direction"] == "cw")
+    frame = HubFrame(p["shaft_tilt_forward"], p["shaft_tilt_lateral"],
+                     p["rotation_direction"] == "cw")
     x = np.array([p["shaft_tilt_forward"], 0.0])
 
     def disc_plane(a):
@@ -577,7 +595,8 @@ def hover_trim(params: Mapping[str, Any], weight: float, *, guess: TrimResult | 
         y = state_of(x)
         if model._fast and rotor.use_kernel:
             dy, out, _ = rotor.fast_evaluate(y, rotor.input_vector(u))
-            force, moment, aero = out[K_O_F:K_O_F + 3], out[K_O_M:K_O_M + 3], out[K_O_FA:K_O_FA + 3]
+            force, moment, aero = (out[K_O_F:K_O_F + 3], out[K_O_M:K_O_M + 3],
+                                   out[K_O_FA:K_O_FA + 3])
         else:
             dy = rotor.derivatives(y, u)
             loads = rotor.hub_loads(y, u)
@@ -594,7 +613,8 @@ def hover_trim(params: Mapping[str, Any], weight: float, *, guess: TrimResult | 
         x = np.array([0.0, 0.0, 0.0, _initial_guess(model, fc, W)[0]])
         u0 = model.inputs((x[3], 0.0, 0.0), fs)
         y = state_of(x)
-        y[4 * N + 1] = max(math.sqrt(max(W, 0.0) / (2.0 * p["air_density"] * rotor.area)) / (Om * rotor.R), 1e-3)
+        y[4 * N + 1] = max(math.sqrt(max(W, 0.0) / (2.0 * p["air_density"] * rotor.area))
+                           / (Om * rotor.R), 1e-3)
         y = model.advance(y, u0, 3 * model.steps_per_rev)   # flap and inflow settle within these
         x = np.array([y[:N].mean(), y[N:2 * N].mean(), y[4 * N + 1], x[3]])
     free = [0, 1, 2, 3] if dynamic_inflow else [0, 1, 3]
@@ -630,9 +650,10 @@ def hover_trim(params: Mapping[str, Any], weight: float, *, guess: TrimResult | 
     OmR = Om * rotor.R
     torque = float(moment[2])
     return TrimResult(
-        collective=float(x[3]), lateral_cyclic=0.0, longitudinal_cyclic=0.0, pitch=pitch, roll=roll,
-        converged=True, residual=r, iterations=iterations, evaluations=evaluations, state=y, inputs=u,
-        hub_force=model.frame.force_out(force), hub_moment=model.frame.moment_out(moment), body_force=F_body,
+        collective=float(x[3]), lateral_cyclic=0.0, longitudinal_cyclic=0.0, pitch=pitch,
+        roll=roll, converged=True, residual=r, iterations=iterations, evaluations=evaluations,
+        state=y, inputs=u, hub_force=model.frame.force_out(force),
+        hub_moment=model.frame.moment_out(moment), body_force=F_body,
         thrust=float(-force[2]), aero_thrust=float(aero_out[2]),
         thrust_coefficient=float(aero_out[2]) / (p["air_density"] * rotor.area * OmR**2),
         torque=torque, power=torque * Om, coning=float(x[0]), a1=0.0, b1=0.0, mean_lag=float(x[1]),
