@@ -18,7 +18,8 @@ setup(
     # ROS packages (rclpy, message packages) are deliberately absent: rosdep provides them
     # through package.xml; in a plain venv they come from requirements-ros.txt.
     install_requires=["setuptools", "numpy>=1.24", "pyyaml>=6", "rosbags>=0.11", "numba>=0.58",
-                      "matplotlib>=3.6", "dask[distributed]>=2024.1", "rainflow>=3.2", "tqdm>=4.60"],
+                      "matplotlib>=3.6", "dask[distributed]>=2024.1", "rainflow>=3.2",
+                      "tqdm>=4.60"],
     zip_safe=True,
     maintainer="rotor_dynamics maintainers",
     maintainer_email="rotor-dynamics@example.com",

@@ -32,10 +32,11 @@ ELEMENTS = (10, 20, 40, 80)
 
 
 def inputs(rotor: Rotor) -> RotorInputs:
-    """A representative flight state: 30 m/s forward, 8.6° collective, some cyclic, gravity."""
-    return RotorInputs(motion=Motion(velocity=np.array([30.0, 0.0, 0.0]), gravity=np.array([0.0, 0.0, 9.80665])),
-                       rotor_speed=rotor.params["rotor_speed"], collective=0.15, lateral_cyclic=0.01,
-                       longitudinal_cyclic=-0.03)
+    """Return a representative flight state: 30 m/s forward, 8.6° collective, cyclic, gravity."""
+    return RotorInputs(motion=Motion(velocity=np.array([30.0, 0.0, 0.0]),
+                                     gravity=np.array([0.0, 0.0, 9.80665])),
+                       rotor_speed=rotor.params["rotor_speed"], collective=0.15,
+                       lateral_cyclic=0.01, longitudinal_cyclic=-0.03)
 
 
 def state(rotor: Rotor) -> np.ndarray:
@@ -66,7 +67,10 @@ def measure(N: int, n_el: int, calls: int, repeats: int) -> tuple[float, float, 
     rhs, rhs_min = timings(lambda: rotor.derivatives(y, u), calls, repeats)
     Om = u.rotor_speed
     dt = rotor.time_step(Om)
-    f = lambda t: u
+
+    def f(t):
+        return u
+
     step, _ = timings(lambda: rotor.step(y, 0.0, dt, f), max(1, calls // 4), repeats)
     per_sim_second = step / dt  # steps per simulated second = 1/dt
     row = rotor.input_vector(u)
@@ -87,16 +91,19 @@ def main() -> None:
     rhs_ref, _, sim_ref, krhs_ref, ksim_ref = results[(4, 20)]
     d = Rotor().params
     print(f"rotor.derivatives and rotor.step cost, median of {a.repeats} x {a.calls} calls "
-          f"(aerodynamics on; Ω = {d['rotor_speed']} rad/s, azimuth step {math.degrees(d['azimuth_step']):g}°, "
+          f"(aerodynamics on; Ω = {d['rotor_speed']} rad/s, "
+          f"azimuth step {math.degrees(d['azimuth_step']):g}°, "
           f"{d['rotor_speed'] / d['azimuth_step']:.1f} RK4 steps per simulated second)")
     print("(median; 'min' is the fastest batch, less sensitive to other load on the machine)")
     print(f"{'':>15} | {'numpy reference':^44} | {'compiled kernel':^46}")
-    print(f"{'blades':>6} {'elements':>8} | {'us/call':>9} {'min':>7} {'x 4x20':>7} | {'ms/sim s':>9} {'x RT':>7} | "
+    print(f"{'blades':>6} {'elements':>8} | {'us/call':>9} {'min':>7} {'x 4x20':>7} | "
+          f"{'ms/sim s':>9} {'x RT':>7} | "
           f"{'us/call':>8} {'ns/b*el':>8} {'x 4x20':>7} | {'ms/sim s':>9} {'x RT':>8}")
     print("-" * 115)
     for (N, n), (rhs, rmin, sim, krhs, ksim) in results.items():
         print(f"{N:>6} {n:>8} | {rhs * 1e6:>9.1f} {rmin * 1e6:>7.1f} {rhs / rhs_ref:>7.2f} | "
-              f"{sim * 1e3:>9.1f} {1.0 / sim:>7.2f} | {krhs * 1e6:>8.2f} {krhs * 1e9 / (N * n):>8.1f} "
+              f"{sim * 1e3:>9.1f} {1.0 / sim:>7.2f} | "
+              f"{krhs * 1e6:>8.2f} {krhs * 1e9 / (N * n):>8.1f} "
               f"{krhs / krhs_ref:>7.2f} | {ksim * 1e3:>9.2f} {1.0 / ksim:>8.1f}")
     print(f"\ndefault rotor (4 blades x 20 elements): numpy {rhs_ref * 1e6:.1f} us per call, "
           f"{sim_ref * 1e3:.1f} ms per simulated second ({1.0 / sim_ref:.1f}x real time); kernel "

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""No change in results: the evaluator's CSV against a reference CSV, every number to 1e-12 relative.
+"""No change in results: the evaluator's CSV vs a reference CSV, every number to 1e-12 relative.
 
     .venv/bin/python bench/compare_outputs.py --reference REF.csv [--bag demo_output/uh60_flight]
         [--csv FILE] [--rtol 1e-12]
@@ -58,16 +58,20 @@ def scales(header: list[str], rows: list[list[str]]) -> list[float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--reference", type=Path, required=True, help="CSV of the same run before the change")
-    ap.add_argument("--bag", type=Path, default=ROOT / "demo_output" / "uh60_flight", help="input bag (make demo)")
-    ap.add_argument("--csv", type=Path, default=None, help="compare this CSV instead of running the evaluator")
+    ap.add_argument("--reference", type=Path, required=True,
+                    help="CSV of the same run before the change")
+    ap.add_argument("--bag", type=Path, default=ROOT / "demo_output" / "uh60_flight",
+                    help="input bag (make demo)")
+    ap.add_argument("--csv", type=Path, default=None,
+                    help="compare this CSV instead of running the evaluator")
     ap.add_argument("--rtol", type=float, default=1e-12)
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="compare-") as tmp:
         new = args.csv
         if new is None:
             new = Path(tmp) / "out.csv"
-            cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(args.bag), "-o", str(Path(tmp) / "out"),
+            cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(args.bag),
+                   "-o", str(Path(tmp) / "out"),
                    "--params", str(ROOT / "config" / "uh60.yaml"), "--csv", str(new), "--quiet"]
             print("$", " ".join(cmd))
             subprocess.run(cmd, check=True)
@@ -95,8 +99,9 @@ def main(argv=None) -> int:
             if rel > worst:
                 worst, worst_at = rel, (i, h_ref[j], x, y)
     if worst > args.rtol:
-        problems.append(f"worst relative difference {worst:.3g} > {args.rtol:g} at row {worst_at[0]} "
-                        f"column {worst_at[1]}: {worst_at[2]!r} vs {worst_at[3]!r}")
+        problems.append(f"worst relative difference {worst:.3g} > {args.rtol:g} "
+                        f"at row {worst_at[0]} column {worst_at[1]}: "
+                        f"{worst_at[2]!r} vs {worst_at[3]!r}")
     print(f"{len(got)} rows x {len(h_new) - 1} numbers: {identical} of {total} identical as text, "
           f"worst difference / scale {worst:.3g} (tolerance {args.rtol:g}); "
           f"worst pointwise relative difference {pointwise:.3g}")

@@ -1,4 +1,6 @@
-"""One rotor: `ros2 launch rotor_dynamics rotor_dynamics.launch.py [namespace:=NS] [params_file:=F]
+"""Launch one rotor: the rotor_dynamics node and, optionally, robot_state_publisher.
+
+`ros2 launch rotor_dynamics rotor_dynamics.launch.py [namespace:=NS] [params_file:=F]
 [use_sim_time:=true] [publish_robot_description:=true] [robot_state_publisher:=true]`.
 
 The aircraft-motion topics stay relative (`odom`, `imu`, `accel`, `controls` under the namespace);
@@ -48,7 +50,8 @@ def generate_launch_description():
                                        'publish_robot_description': description}],
              output='screen', emulate_tty=True),
         Node(package='robot_state_publisher', executable='robot_state_publisher',
-             namespace=namespace, condition=IfCondition(LaunchConfiguration('robot_state_publisher')),
+             namespace=namespace,
+             condition=IfCondition(LaunchConfiguration('robot_state_publisher')),
              parameters=[{'robot_description': urdf, 'use_sim_time': use_sim_time}],
              remappings=[('joint_states', 'blade_states')], output='screen'),
     ])

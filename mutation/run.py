@@ -61,7 +61,7 @@ STATUSES = ("killed", "survived", "timeout", "suspicious", "no tests", "skipped"
 
 
 def copy_tree(work: Path) -> None:
-    """The files a clone would have, copied over `work` (mutmut's own mutants/ dir is kept)."""
+    """Copy the files a clone would have over `work` (mutmut's own mutants/ dir is kept)."""
     files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
                            capture_output=True, check=True).stdout.decode().split("\0")
     for name in filter(None, files):
@@ -88,7 +88,7 @@ def write_config(work: Path, target: str, tests: list[str]) -> None:
 
 
 def summarize(work: Path, module: str, target: str) -> str:
-    """Counts by status, the score, and the diff of every surviving or timed-out mutant."""
+    """Return counts by status, the score, and the diff of every surviving or timed-out mutant."""
     env = dict(os.environ)
     res = subprocess.run([str(BIN / "mutmut"), "results", "--all", "true"], cwd=work, env=env,
                          capture_output=True, text=True)
