@@ -1,5 +1,8 @@
-"""Session set-up: paths and ROS environment, the required-dependency check (required_deps.py),
-the `selftest` marker and the product / selftest counts printed at the end."""
+"""Session set-up for the test suite.
+
+Paths and ROS environment, the required-dependency check (required_deps.py), the `selftest` marker
+and the product / selftest counts printed at the end.
+"""
 import os
 import sys
 from pathlib import Path
@@ -74,7 +77,8 @@ class _Ledger:
             self.outcomes[report.nodeid] = "skipped"
 
     def skipped(self):
-        return sorted(n for n, o in self.outcomes.items() if o == "skipped" and n not in self.optional)
+        return sorted(n for n, o in self.outcomes.items() if o == "skipped"
+                      and n not in self.optional)
 
     def pytest_sessionfinish(self, session, exitstatus):
         """Without ROTOR_DYNAMICS_ALLOW_SKIPS=1 a skipped test fails the run."""

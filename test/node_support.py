@@ -1,5 +1,8 @@
-"""Shared helpers of the node tests: message builders, an explicit-context ROS fixture, spin loops
-with deadlines, and a launcher that starts the node process exactly as a user would."""
+"""Shared helpers of the node tests.
+
+Message builders, an explicit-context ROS fixture, spin loops with deadlines, and a launcher that
+starts the node process exactly as a user would.
+"""
 from __future__ import annotations
 
 import math
@@ -30,7 +33,7 @@ CONTROL_NAMES = ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
 
 
 def unique_ns(tag: str) -> str:
-    """A namespace of its own for each test, so concurrent runs on one domain do not mix."""
+    """Return a namespace of its own for each test, so concurrent runs on one domain do not mix."""
     return f"/t_{tag}_{os.getpid()}_{uuid.uuid4().hex[:6]}"
 
 
@@ -142,7 +145,8 @@ class Ros:
         return predicate()
 
     def call(self, client, request, timeout: float = 10.0):
-        assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} not available"
+        assert client.wait_for_service(timeout_sec=timeout), \
+            f"service {client.srv_name} not available"
         future = client.call_async(request)
         end = time.monotonic() + timeout
         while not future.done() and time.monotonic() < end:
@@ -218,7 +222,8 @@ class NodeProcess:
         for k, v in (overrides or {}).items():
             args += ["-p", f"{k}:={v}"]
         self.args = args
-        self.log_path = log_path or Path(f"/tmp/rotor_dynamics_node_{os.getpid()}_{uuid.uuid4().hex[:6]}.log")
+        self.log_path = log_path or Path(
+            f"/tmp/rotor_dynamics_node_{os.getpid()}_{uuid.uuid4().hex[:6]}.log")
         self._log = open(self.log_path, "w")
         env = dict(os.environ)
         env.setdefault("PYTHONUNBUFFERED", "1")

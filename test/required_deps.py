@@ -21,7 +21,7 @@ ALLOW_ENV = "ROTOR_DYNAMICS_ALLOW_SKIPS"
 
 
 def allow_skips() -> bool:
-    """True when the developer asked for skips instead of a stopped session."""
+    """Tell whether the developer asked for skips instead of a stopped session."""
     return os.environ.get(ALLOW_ENV) == "1"
 
 
@@ -74,7 +74,7 @@ OPTIONAL_PREFIX = "optional dependency"
 
 
 def skip_unless_optional(name: str):
-    """A skipif marker for a test that needs the optional dependency `name` (OPTIONAL)."""
+    """Return a skipif marker for a test that needs the optional dependency `name` (OPTIONAL)."""
     absent = importlib.util.find_spec(name) is None
     return pytest.mark.skipif(absent, reason=f"{OPTIONAL_PREFIX} {name}: {OPTIONAL[name]}")
 
@@ -92,7 +92,7 @@ def missing() -> dict[str, str]:
 
 
 def message(absent: dict[str, str]) -> str:
-    """The one line that stops the session."""
+    """Return the one line that stops the session."""
     what = "; ".join(f"{k} ({v})" for k, v in absent.items())
     return (f"required test dependencies missing: {what}. Required: {', '.join(REQUIRED)} "
             f"(README 'Dependencies'; pip install -r requirements-dev.txt). "
@@ -106,8 +106,11 @@ def _reason(names) -> str:
 
 
 def skip_unless(*names: str) -> pytest.MarkDecorator:
-    """A skipif mark for tests that need `names`. Without the hatch a missing dependency has
-    already stopped the session, so the mark only ever skips under ROTOR_DYNAMICS_ALLOW_SKIPS=1."""
+    """Return a skipif mark for tests that need `names`.
+
+    Without the hatch a missing dependency has already stopped the session, so the mark only ever
+    skips under ROTOR_DYNAMICS_ALLOW_SKIPS=1.
+    """
     return pytest.mark.skipif(bool(_reason(names)), reason=_reason(names) or "not skipped")
 
 
@@ -120,8 +123,11 @@ def require(name: str) -> None:
 
 
 def module(name: str):
-    """Module-level import of a required module: the module, or a module-level skip under the
-    hatch, or (without it) the ImportError itself, which pytest reports as a collection error."""
+    """Import a required module at module level.
+
+    The result is the module, or a module-level skip under the hatch, or (without it) the
+    ImportError itself, which pytest reports as a collection error.
+    """
     if name in missing() and allow_skips():
         pytest.skip(_reason([name]), allow_module_level=True)
     return importlib.import_module(name)

@@ -1,7 +1,8 @@
-"""Validation of the blade-element aerodynamics, inflow models and hub loads against the closed
-forms of shared/REFERENCE-DATA.md §1.3-1.5 (conventions: hub-body x fwd, y right, z down; ψ from
-aft in the sense of rotation; β up; λ positive down; θ1c = −A1s, θ1s = −B1s; p right wing down,
-q nose up).
+"""Validate the blade-element aerodynamics, inflow models and hub loads.
+
+Against the closed forms of shared/REFERENCE-DATA.md §1.3-1.5 (conventions: hub-body x fwd, y
+right, z down; ψ from aft in the sense of rotation; β up; λ positive down; θ1c = −A1s, θ1s = −B1s;
+p right wing down, q nose up).
 
 The closed forms are small-angle, linear theory (exact in ē). The model is not: it uses atan2,
 the full U, the built-in airfoil with stall and reverse flow, and the exact kinematics (cos β
@@ -43,7 +44,8 @@ from rotor_dynamics.core.rotor import Rotor, RotorInputs  # noqa: E402
 R, CHORD, OMEGA, MASS, A_SLOPE, RHO, NB = 8.0, 0.5, 27.0, 84.0, 5.73, 1.225, 4
 G = 9.80665
 NU_LAG = 6.0            # lag "lock": rotating lag frequency, per rev
-REPORT: list[tuple] = []  # (check, quantity, closed form, model, tolerance, why) for the docs table
+# (check, quantity, closed form, model, tolerance, why) for the docs table
+REPORT: list[tuple] = []
 
 
 # ---------------------------------------------------------------------------------------------
@@ -114,10 +116,13 @@ def rate_closed(ebar, pbar, qbar, K_beta=0.0):
 def forward_closed(mu, th0, thtw, th1c, th1s, lam, pb, qb):
     """§1.4 first-harmonic flapping and §1.5 thrust (ē = 0, ν = 1)."""
     gam = gamma(0.0)
-    b0 = gam * (th0 * (1 + mu**2) / 8 + thtw * (0.1 + mu**2 / 12) + mu * th1s / 6 + mu * pb / 12 - lam / 6)
-    b1c = -((8 / 3) * mu * th0 + 2 * mu * thtw - 2 * mu * lam + (1 + 1.5 * mu**2) * th1s + pb - 16 * qb / gam) / (1 - mu**2 / 2)
+    b0 = gam * (th0 * (1 + mu**2) / 8 + thtw * (0.1 + mu**2 / 12) + mu * th1s / 6 + mu * pb / 12
+                - lam / 6)
+    b1c = -((8 / 3) * mu * th0 + 2 * mu * thtw - 2 * mu * lam + (1 + 1.5 * mu**2) * th1s + pb
+            - 16 * qb / gam) / (1 - mu**2 / 2)
     b1s = th1c - (4 / 3) * mu * b0 / (1 + mu**2 / 2) + (qb + 16 * pb / gam) / (1 + mu**2 / 2)
-    CT = sigma() * A_SLOPE / 2 * (th0 * (1 / 3 + mu**2 / 2) + thtw * (1 + mu**2) / 4 + mu * th1s / 2 - lam / 2 + mu * pb / 4)
+    CT = sigma() * A_SLOPE / 2 * (th0 * (1 / 3 + mu**2 / 2) + thtw * (1 + mu**2) / 4
+                                  + mu * th1s / 2 - lam / 2 + mu * pb / 4)
     return np.array([b0, b1c, b1s, CT])
 
 
@@ -125,7 +130,9 @@ _GX, _GW = np.polynomial.legendre.leggauss(6)  # exact for the degree-≤5 x-int
 
 
 def linear_periodic(mu, th0, thtw, th1c, th1s, lam, pb, qb, reverse_weight=1.0):
-    """The *exact* periodic solution of the linear flap equation behind §1.4 (ē = 0, ν = 1):
+    """Return the *exact* periodic solution of the linear flap equation behind §1.4.
+
+    ē = 0, ν = 1:
 
         β'' + β = (γ/2) ∫₀¹ w x u_T (θ u_T − u_P) dx + 2(p̄ cos ψ − q̄ sin ψ)
 
@@ -157,7 +164,8 @@ def linear_periodic(mu, th0, thtw, th1c, th1s, lam, pb, qb, reverse_weight=1.0):
 
     def f(psi, z):
         b, bd = z
-        return [bd, -b + gam / 2 * integrands(psi, b, bd)[0] + 2 * (pb * math.cos(psi) - qb * math.sin(psi))]
+        return [bd, -b + gam / 2 * integrands(psi, b, bd)[0]
+                + 2 * (pb * math.cos(psi) - qb * math.sin(psi))]
 
     T = 2 * math.pi
     flow = lambda z0: solve_ivp(f, (0, T), z0, rtol=1e-11, atol=1e-13, method="DOP853").y[:, -1]
@@ -178,20 +186,26 @@ def linear_periodic(mu, th0, thtw, th1c, th1s, lam, pb, qb, reverse_weight=1.0):
 def params(ebar=0.0, N=NB, K_beta=0.0, **kw):
     Mb, Ib = mass_moments(ebar)
     K_lag = NU_LAG**2 * Ib * OMEGA**2  # ν_ζ² ≈ K/(I Ω²) (+ the small e M/I term)
-    p = dict(hinge_sequence="LFP", num_blades=N, radius=R, chord=CHORD, root_cutout=0.0, tip_loss_factor=1.0,
-             twist=0.0, hinge_offset=ebar * R, hinge_separation=0.0, blade_mass=MASS, air_density=RHO,
-             lift_curve_slope=A_SLOPE, drag_coefficients=[0.0, 0.0, 0.0], num_elements=10,
-             inflow_model="prescribed", inflow_ratio=0.0, rotor_speed=OMEGA, flap_spring=K_beta,
-             lag_spring=K_lag, lag_damper=2 * 0.5 * math.sqrt(K_lag * Ib), speed_of_sound=1e9)
+    p = dict(hinge_sequence="LFP", num_blades=N, radius=R, chord=CHORD, root_cutout=0.0,
+             tip_loss_factor=1.0, twist=0.0, hinge_offset=ebar * R, hinge_separation=0.0,
+             blade_mass=MASS, air_density=RHO, lift_curve_slope=A_SLOPE,
+             drag_coefficients=[0.0, 0.0, 0.0], num_elements=10, inflow_model="prescribed",
+             inflow_ratio=0.0, rotor_speed=OMEGA, flap_spring=K_beta, lag_spring=K_lag,
+             lag_damper=2 * 0.5 * math.sqrt(K_lag * Ib), speed_of_sound=1e9)
     p.update(kw)
     return p
 
 
-def inputs(mu=0.0, lam_free=0.0, pbar=0.0, qbar=0.0, theta0=0.0, th1c=0.0, th1s=0.0, g=0.0, Omega=OMEGA):
-    """Hub-body inputs: velocity (μΩR, 0, −λ_f ΩR) gives λ_f = −v_z/(ΩR) (positive down, inflow.py)."""
+def inputs(mu=0.0, lam_free=0.0, pbar=0.0, qbar=0.0, theta0=0.0, th1c=0.0, th1s=0.0, g=0.0,
+           Omega=OMEGA):
+    """Return hub-body inputs: velocity (μΩR, 0, −λ_f ΩR) gives λ_f = −v_z/(ΩR).
+
+    λ_f is positive down, as in inflow.py.
+    """
     OR = Omega * R
     motion = Motion(velocity=np.array([mu * OR, 0.0, -lam_free * OR]),
-                    omega=np.array([pbar * Omega, qbar * Omega, 0.0]), gravity=np.array([0.0, 0.0, g]))
+                    omega=np.array([pbar * Omega, qbar * Omega, 0.0]),
+                    gravity=np.array([0.0, 0.0, g]))
     return RotorInputs(motion=motion, rotor_speed=Omega, collective=theta0, lateral_cyclic=-th1c,
                        longitudinal_cyclic=-th1s)
 
@@ -205,7 +219,10 @@ def set_flapping(rotor, y, b0, b1c, b1s):
 
 
 def march(rotor, u, y, revs):
-    """RK4 at the rotor's azimuth step for `revs` revolutions; returns y and the number of steps per rev."""
+    """Integrate RK4 at the rotor's azimuth step for `revs` revolutions.
+
+    Return y and the number of steps per rev.
+    """
     dt = rotor.time_step(u.rotor_speed)
     n = int(round(2 * math.pi / (u.rotor_speed * dt)))
     fn = lambda t: u
@@ -263,8 +280,9 @@ def record(check, quantity, closed, model, tol, why):
 
 def check_close(check, quantity, model, closed, tol, why):
     record(check, quantity, closed, model, tol, why)
-    assert abs(model - closed) <= tol, f"{check} {quantity}: model {model!r} vs closed form {closed!r}, |diff| " \
-                                       f"{abs(model - closed):.3g} > tol {tol:.3g}"
+    assert abs(model - closed) <= tol, \
+        f"{check} {quantity}: model {model!r} vs closed form {closed!r}, |diff| " \
+        f"{abs(model - closed):.3g} > tol {tol:.3g}"
 
 
 # =============================================================================================
@@ -303,14 +321,17 @@ def test_hover_coning_and_thrust(ebar, g, spring):
     beta0, CT = hover_closed(ebar, theta0, twist, lam, g=g, K_beta=K_beta)
     if ebar == 0.0:  # the ē-exact integrals reduce to the textbook forms of §1.3 / §1.5
         gam, th75 = gamma(0.0), theta0 + 0.75 * twist
-        assert abs(beta0 * nu2(0.0, K_beta) + g * mass_moments(0.0)[0] / (mass_moments(0.0)[1] * OMEGA**2)
+        assert abs(beta0 * nu2(0.0, K_beta)
+                   + g * mass_moments(0.0)[0] / (mass_moments(0.0)[1] * OMEGA**2)
                    - gam * (theta0 / 8 + twist / 10 - lam / 6)) < 1e-14
         assert abs(CT - sigma() * A_SLOPE / 2 * (theta0 / 3 + twist / 4 - lam / 2)) < 1e-15
         assert abs(CT - sigma() * A_SLOPE / 6 * (th75 - 1.5 * lam)) < 1e-15
     tag = f"hover ē={ebar} g={g:.2f} Kβ'={spring}"
-    check_close(tag, "β0", y[0], beta0, 1.0 * beta0**2 * abs(beta0), "O(β0²) from sin β cos β and cos²β (≈ β0²/3)")
+    check_close(tag, "β0", y[0], beta0, 1.0 * beta0**2 * abs(beta0),
+                "O(β0²) from sin β cos β and cos²β (≈ β0²/3)")
     tol_ct = (2.5 * y[0] ** 2 + 2 * _root_strip_share(ebar, theta0, lam, twist)) * CT
-    check_close(tag, "C_T", ev.coeffs[0], CT, tol_ct, "cos³β (1.5β0²) and the stalled root strip x < 5λ")
+    check_close(tag, "C_T", ev.coeffs[0], CT, tol_ct,
+                "cos³β (1.5β0²) and the stalled root strip x < 5λ")
     # Hub thrust = aerodynamic thrust − the blades' weight at equilibrium (Newton-Euler, exact).
     hl = rotor.hub_loads(y, u, ev)
     norm = RHO * math.pi * R**2 * (OMEGA * R) ** 2
@@ -323,7 +344,8 @@ def test_hover_coning_and_thrust(ebar, g, spring):
 def test_hover_time_march_reaches_equilibrium():
     """The RK4 march from rest lands on the Newton equilibrium (hover is a fixed point of RK4).
 
-    Transients decay as exp(−C/2 ψ) (C = γ/8 ≈ 1): after 4 rev, e^{−12.6} ≈ 3e-6 of β0."""
+    Transients decay as exp(−C/2 ψ) (C = γ/8 ≈ 1): after 4 rev, e^{−12.6} ≈ 3e-6 of β0.
+    """
     rotor = Rotor(params(0.05, inflow_ratio=0.01))
     u = inputs(theta0=0.05, g=G)
     y_eq, _ = hover_equilibrium(rotor, u)
@@ -338,7 +360,8 @@ def test_hover_torque_profile_plus_induced(ebar):
     Expected truncation: profile U u_T = (Ωr)²(1 + φ²/2), and the induced part
     ∫ L φ r / (ρπR²(ΩR)²R) = λ C_T to O(φ²); the coned radius adds O(β0²) to both; drag also
     changes the lift by O(c_d φ) and the (1 − ē⁴) integral ignores the coned radius (O(β0²)).
-    Tolerance 2.5 β0² C_Q + 2·(root strip share)·λC_T (see the thrust test)."""
+    Tolerance 2.5 β0² C_Q + 2·(root strip share)·λC_T (see the thrust test).
+    """
     theta0, lam, cd0 = 0.05, 0.01, 0.008
     rotor = Rotor(params(ebar, inflow_ratio=lam, drag_coefficients=[cd0, 0.0, 0.0]))
     u = inputs(theta0=theta0)
@@ -350,7 +373,8 @@ def test_hover_torque_profile_plus_induced(ebar):
     CQ0 = sigma() * cd0 * (1 - ebar**4) / 8
     closed = CQ0 + lam * CT
     tol = 2.5 * y[0] ** 2 * closed + 2 * _root_strip_share(ebar, theta0, lam) * lam * CT
-    check_close(f"hover ē={ebar} c_d0={cd0}", "C_Q", CQ, closed, tol, "O(φ²), O(β0²), stalled root strip")
+    check_close(f"hover ē={ebar} c_d0={cd0}", "C_Q", CQ, closed, tol,
+                "O(φ²), O(β0²), stalled root strip")
     # The aerodynamic part carries all of it (inertial torque vanishes at equilibrium).
     assert abs(hl.aero_moment[2] - hl.torque) < 1e-9 * abs(hl.torque)
     assert abs(hl.power - hl.torque * OMEGA) < 1e-12 * abs(hl.power)
@@ -362,13 +386,16 @@ def test_hover_torque_profile_plus_induced(ebar):
 # =============================================================================================
 @pytest.mark.parametrize("ebar", [0.0, 0.05])
 def test_flap_free_decay(ebar):
-    """Released flap deflection in hover (θ = λ = 0, no gravity, drag off) decays with the
+    """Check the flap free decay.
+
+    Released flap deflection in hover (θ = λ = 0, no gravity, drag off) decays with the
     rotating-frame eigenvalue s/Ω = −C/2 ± i √(ν² − C²/4), i.e. ζ_β = C/(2ν) (γ/16 at ē = 0).
 
     s is identified from the sampled response by an exact 2nd-order recurrence (Prony) fitted
     over 1.5 rev: for a linear 2nd-order system b_{k+1} = c1 b_k + c2 b_{k−1} holds exactly, and
     RK4's error in e^{sΔt} is (sΔt)⁵/120 ≈ 4e-8. β(0) = 0.005 rad: the non-linear terms (u_P/u_T
-    = (x−ē)β'/x, cos β) are O(β²) ≈ 3e-5 relative. Tolerance 1e-3 on |s|."""
+    = (x−ē)β'/x, cos β) are O(β²) ≈ 3e-5 relative. Tolerance 1e-3 on |s|.
+    """
     rotor = Rotor(params(ebar))
     u = inputs()
     y = rotor.initial_state()
@@ -400,23 +427,27 @@ def test_flap_free_decay(ebar):
 # =============================================================================================
 @pytest.mark.parametrize("model", ["uniform", "pitt_peters"])
 def test_hover_momentum_inflow(model):
-    """uniform and pitt_peters settle on λ0 = √(C_T/2) with the C_T the model computes.
+    """Check the hover momentum inflow.
+
+    uniform and pitt_peters settle on λ0 = √(C_T/2) with the C_T the model computes.
 
     The steady state (Newton) must satisfy it to solver precision; a march from λ0 + 20 % must
     converge to it: the coupled inflow-thrust mode decays at ≈ (σa/4 + 4λ)/(8/3π) ≈ 0.3 per
-    radian of azimuth, so 6 rev leave e^{−11} ≈ 2e-5 of the initial 20 % (tolerance 1e-4 λ0)."""
+    radian of azimuth, so 6 rev leave e^{−11} ≈ 2e-5 of the initial 20 % (tolerance 1e-4 λ0).
+    """
     rotor = Rotor(params(0.0, inflow_model=model, inflow_ratio=0.04, num_elements=12))
     u = inputs(theta0=0.10, g=G)
     y, ev = hover_equilibrium(rotor, u, with_inflow=True)
     lam0, CT = y[4 * rotor.N + 1], ev.coeffs[0]
-    check_close(f"hover {model}", "λ0 (Newton)", lam0, math.sqrt(CT / 2), 1e-10, "solver precision")
+    check_close(f"hover {model}", "λ0 (Newton)", lam0, math.sqrt(CT / 2), 1e-10,
+                "solver precision")
     assert np.allclose(y[4 * rotor.N + 2:], 0.0)
     y[4 * rotor.N + 1] *= 1.2
     y, n = march(rotor, u, y, 6)
     ev = rotor.evaluate(y, u)
     lam0m = y[4 * rotor.N + 1]
-    check_close(f"hover {model}", "λ0 (RK4, 6 rev)", lam0m, math.sqrt(ev.coeffs[0] / 2), 1e-4 * lam0,
-                "e^{-11} of a 20 % start error")
+    check_close(f"hover {model}", "λ0 (RK4, 6 rev)", lam0m, math.sqrt(ev.coeffs[0] / 2),
+                1e-4 * lam0, "e^{-11} of a 20 % start error")
     assert abs(lam0m - lam0) < 1e-4 * lam0
     assert np.max(np.abs(y[4 * rotor.N + 2:])) < 1e-8  # no cyclic inflow in axisymmetric hover
 
@@ -424,7 +455,8 @@ def test_hover_momentum_inflow(model):
 def test_hover_momentum_inflow_with_tip_loss():
     """REFERENCE §1.5: momentum through the effective disc πB²R² gives λ_i = √(C_T/2)/B."""
     B = 0.97
-    rotor = Rotor(params(0.0, inflow_model="uniform", inflow_ratio=0.04, num_elements=12, tip_loss_factor=B))
+    rotor = Rotor(params(0.0, inflow_model="uniform", inflow_ratio=0.04, num_elements=12,
+                         tip_loss_factor=B))
     u = inputs(theta0=0.10)
     y, ev = hover_equilibrium(rotor, u, with_inflow=True)
     lam0, CT = y[4 * rotor.N + 1], ev.coeffs[0]
@@ -444,7 +476,8 @@ def test_rate_induced_flapping(ebar, spring):
     With no coning the rates leave u_T unchanged to first order, so the response is linear up to
     O(p̄²) (centrifugal ω×(ω×r), 1e-4) and O(φ²) with φ = u_P/u_T ~ p̄ (1e-4). Started on the
     closed form, the 4-rev march leaves e^{−4πC/2} ≤ 1e-5 of any start error. Tolerance 2e-3 of
-    the response amplitude."""
+    the response amplitude.
+    """
     pbar, qbar = 0.01, -0.006
     K_beta = spring * mass_moments(ebar)[1] * OMEGA**2
     rotor = Rotor(params(ebar, K_beta=K_beta, num_elements=8))
@@ -460,7 +493,9 @@ def test_rate_induced_flapping(ebar, spring):
     assert abs(h[0]) < 1e-3 * amp
     if ebar == 0.0:  # the textbook forms
         gam = gamma(0.0)
-        assert abs(b1c - (16 * qbar / gam - pbar)) < 1e-12 and abs(b1s - (qbar + 16 * pbar / gam)) < 1e-12
+        assert abs(b1c - (16 * qbar / gam - pbar)) < 1e-12 and abs(b1s
+                                                                   - (qbar
+                                                                      + 16 * pbar / gam)) < 1e-12
 
 
 # =============================================================================================
@@ -477,9 +512,9 @@ def test_rate_induced_flapping(ebar, spring):
 #      reverse-circle integrals times 1.5 — −0.5 % at μ = 0.1, −4 % at μ = 0.3 here.
 #  (c) small angles: O(β²) (cos³β in C_T, sin β cos β), atan and U = u_T √(1 + φ²), and the
 #      stalled strip at the root where u_P/u_T = λ/x is not small (ē = 0, no cut-out; 4.5e-4 of
-#      C_T measured in hover above), and the band |u_T| ≲ 5|u_P| around the reverse-flow circle where the
-#      model's section is stalled. Measured: the residual model − (linear + reverse flow) falls
-#      as the square of the controls (halving θ0, θtw, λ, cyclic and rates divides it by 2-7,
+#      C_T measured in hover above), and the band |u_T| ≲ 5|u_P| around the reverse-flow circle
+#      where the model's section is stalled. Measured: the residual model − (linear + reverse flow)
+#      falls as the square of the controls (halving θ0, θtw, λ, cyclic and rates divides it by 2-7,
 #      test_forward_flight_residual_is_second_order), so it is truncation, not a linear-order
 #      discrepancy; the largest, 6.4e-3 of C_T, is in the cyclic case. Allowed: 3e-3 of the
 #      largest flap harmonic, 1e-2 of C_T.
@@ -514,7 +549,8 @@ def forward_flight_run(mu, th1c, th1s, pb, qb):
 def test_forward_flight_flapping_and_thrust(mu, th1c, th1s, pb, qb):
     closed, exact, reverse, model = forward_flight_run(mu, th1c, th1s, pb, qb)
     scale = np.max(np.abs(exact[:3]))
-    tag = f"forward μ={mu}" + (f" θ1c={th1c} θ1s={th1s} p̄={pb} q̄={qb}" if th1c or th1s or pb or qb else "")
+    tag = f"forward μ={mu}" + (f" θ1c={th1c} θ1s={th1s} p̄={pb} q̄={qb}" if th1c or th1s or pb
+                               or qb else "")
     names = ["β0", "β1c", "β1s", "C_T"]
     for k in range(4):
         trunc = abs(closed[k] - exact[k])
@@ -522,14 +558,18 @@ def test_forward_flight_flapping_and_thrust(mu, th1c, th1s, pb, qb):
         small = 3e-3 * scale if k < 3 else 1e-2 * abs(exact[3])
         check_close(tag, names[k], model[k], closed[k], trunc + rev + small,
                     f"(a) 1P {trunc:.1e} + (b) reverse flow {rev:.1e} + (c) {small:.1e}")
-        record(tag, names[k] + " vs linear+reverse", reverse[k], model[k], small, "(c) small angles")
+        record(tag, names[k] + " vs linear+reverse", reverse[k], model[k], small,
+               "(c) small angles")
         assert abs(model[k] - reverse[k]) <= small, (names[k], model[k], reverse[k])
 
 
 def test_forward_flight_residual_is_second_order():
-    """Halving every control (θ0, θtw, λ, cyclic, rates) at μ = 0.3 must shrink the residual
+    """Check that the forward flight residual is second order.
+
+    Halving every control (θ0, θtw, λ, cyclic, rates) at μ = 0.3 must shrink the residual
     model − (linear theory + reverse flow) by well over 2 (it is O(ε²) relative, so ≈ 4): the
-    agreement is then exact at linear order, and (c) above is small-angle truncation."""
+    agreement is then exact at linear order, and (c) above is small-angle truncation.
+    """
     global FF_TH0, FF_TW, FF_LI, FF_LF
     rel = []
     saved = FF_TH0, FF_TW, FF_LI, FF_LF
@@ -543,8 +583,8 @@ def test_forward_flight_residual_is_second_order():
     finally:
         FF_TH0, FF_TW, FF_LI, FF_LF = saved
         forward_flight_run.cache_clear()
-    record("forward μ=0.3 ×½ controls", "max residual ratio", 4.0, float(np.max(rel[0]) / np.max(rel[1])), 1.5,
-           "O(ε²) ⇒ 4; > 2.5 required")
+    record("forward μ=0.3 ×½ controls", "max residual ratio", 4.0,
+           float(np.max(rel[0]) / np.max(rel[1])), 1.5, "O(ε²) ⇒ 4; > 2.5 required")
     assert np.max(rel[0]) / np.max(rel[1]) > 2.5, rel
     assert rel[0][3] / rel[1][3] > 2.5, rel
 
@@ -584,7 +624,8 @@ def test_pitt_peters_forward_flight(mu):
     λc = (15π/32)X λ0,G + 2(1 − X²) C_c/V_m, so the Glauert and gradient forms hold to the size of
     the C_c terms, which are O(β²) for ē = 0 (the 1P aerodynamic flap moment balances β'' + β = 0).
     The 4P ripple of C_T (N = 4) enters the revolution mean only at second order. Tolerance: 3×
-    the measured C_c and C_s terms + 1e-4 λ0 + the convergence allowance below."""
+    the measured C_c and C_s terms + 1e-4 λ0 + the convergence allowance below.
+    """
     lam_f, lam, coeffs, lam_prev = pitt_peters_run(mu)
     CT, Cs, Cc = coeffs
     lam0, lams, lamc = lam
@@ -599,17 +640,21 @@ def test_pitt_peters_forward_flight(mu):
     # over the last revolution; Δ is added to each tolerance.
     conv = np.abs(lam - lam_prev)
     assert np.max(conv) < 1e-3 * lam0, conv
-    check_close(tag, "λ0 vs Glauert", lam0, glauert, 3 * abs(k * Cc / vm) + 1e-4 * lam0 + conv[0], "C_c coupling, convergence")
+    check_close(tag, "λ0 vs Glauert", lam0, glauert, 3 * abs(k * Cc / vm) + 1e-4 * lam0 + conv[0],
+                "C_c coupling, convergence")
     assert lamc > 0.0  # more downwash over the rear of the disc (ψ = 0 is aft)
     grad = 15 * math.pi / 32 * X * lam0
     check_close(tag, "λc vs (15π/32)tan(χ/2)λ0", lamc, grad,
-                3 * abs(2 * (1 - X * X) * Cc / vm) + 2e-3 * grad + conv[2], "C_c term, λ0 ≠ λ0,G, convergence")
-    check_close(tag, "λs", lams, 0.0, 3 * abs(2 * (1 + X * X) * Cs / vm) + 1e-4 * lam0 + conv[1], "C_s term, convergence")
+                3 * abs(2 * (1 - X * X) * Cc / vm) + 2e-3 * grad + conv[2],
+                "C_c term, λ0 ≠ λ0,G, convergence")
+    check_close(tag, "λs", lams, 0.0, 3 * abs(2 * (1 + X * X) * Cs / vm) + 1e-4 * lam0 + conv[1],
+                "C_s term, convergence")
     # and the complete steady Pitt-Peters relation λ = L (C_T/V_T, C_s/V_m, C_c/V_m) of inflow.py,
     # up to the ripple covariances of the revolution means (< 1e-3 λ0) and convergence
     full = gain_matrix(math.atan2(mu, lam0 + lam_f)) @ np.array([CT / vt, Cs / vm, Cc / vm])
     for i, nm in enumerate(["λ0", "λs", "λc"]):
-        check_close(tag, f"{nm} vs steady L·C/V", lam[i], full[i], 1e-3 * lam0 + conv[i], "ripple, convergence")
+        check_close(tag, f"{nm} vs steady L·C/V", lam[i], full[i], 1e-3 * lam0 + conv[i],
+                    "ripple, convergence")
 
 
 # =============================================================================================
@@ -627,8 +672,11 @@ def _blade_weight_moment(ev, props, g_vec):
 
 @pytest.mark.parametrize("seq", ["LFP", "FPL", "FLP"])
 def test_static_hub_loads_equal_weight(seq):
-    """Ω = 0, no air, springs holding the blades, tilted gravity: at static equilibrium the hub
-    carries exactly the weight (force) and the weight moment about the hub centre (round-off)."""
+    """Check that the static hub loads equal the weight.
+
+    Ω = 0, no air, springs holding the blades, tilted gravity: at static equilibrium the hub
+    carries exactly the weight (force) and the weight moment about the hub centre (round-off).
+    """
     N = 3
     rotor = Rotor(params(0.05, N=N, hinge_sequence=seq, hinge_separation=0.3, air_density=0.0,
                          flap_spring=4e5, lag_spring=6e5, rotor_speed=0.0))
@@ -640,8 +688,8 @@ def test_static_hub_loads_equal_weight(seq):
         y[:N], y[N:2 * N] = z[:N], z[N:]
         return y
 
-    z, info, ier, msg = fsolve(lambda z: rotor.evaluate(state(z), u).accel.T.ravel(), np.zeros(2 * N),
-                               xtol=1e-14, full_output=True)
+    z, info, ier, msg = fsolve(lambda z: rotor.evaluate(state(z), u).accel.T.ravel(),
+                               np.zeros(2 * N), xtol=1e-14, full_output=True)
     assert ier == 1, msg
     y = state(z)
     ev = rotor.evaluate(y, u)
@@ -651,13 +699,17 @@ def test_static_hub_loads_equal_weight(seq):
     assert np.allclose(hl.force, W, rtol=0, atol=1e-9 * np.linalg.norm(W))
     M_ref = _blade_weight_moment(ev, rotor.props, g_vec)
     assert np.allclose(hl.moment, M_ref, rtol=0, atol=1e-9 * np.linalg.norm(W) * R)
-    record(f"static {seq}", "‖F − W‖/‖W‖", 0.0, float(np.linalg.norm(hl.force - W) / np.linalg.norm(W)), 1e-9, "round-off")
+    record(f"static {seq}", "‖F − W‖/‖W‖", 0.0,
+           float(np.linalg.norm(hl.force - W) / np.linalg.norm(W)), 1e-9, "round-off")
 
 
 @pytest.mark.parametrize("seq", ["LFP", "FPL", "FLP"])
 def test_spinning_vacuum_no_inplane_force(seq):
-    """Vacuum, Ω = 27, gravity along the shaft, equal blades at their (coned) equilibrium:
-    the centrifugal forces cancel — no in-plane hub force or moment; the hub carries the weight."""
+    """Check that a rotor spinning in vacuum has no in-plane hub force.
+
+    Vacuum, Ω = 27, gravity along the shaft, equal blades at their (coned) equilibrium:
+    the centrifugal forces cancel — no in-plane hub force or moment; the hub carries the weight.
+    """
     N = 3
     rotor = Rotor(params(0.05, N=N, hinge_sequence=seq, hinge_separation=0.2, air_density=0.0,
                          flap_spring=2e4))
@@ -677,7 +729,8 @@ def test_spinning_vacuum_no_inplane_force(seq):
     assert np.max(np.abs(hl.force[:2])) < 1e-10 * cf
     assert np.max(np.abs(hl.moment)) < 1e-10 * cf * R
     assert abs(hl.force[2] - N * MASS * G) < 1e-10 * cf
-    record(f"vacuum spin {seq}", "max abs(F_x, F_y)/F_cf", 0.0, float(np.max(np.abs(hl.force[:2])) / cf), 1e-10, "round-off")
+    record(f"vacuum spin {seq}", "max abs(F_x, F_y)/F_cf", 0.0,
+           float(np.max(np.abs(hl.force[:2])) / cf), 1e-10, "round-off")
 
 
 # =============================================================================================
@@ -693,10 +746,14 @@ def _rot(k, a):
 
 
 def blade_geometry(seq, e, de, psi, beta, zeta, theta_bearing):
-    """Independent rotation-matrix walk of the seed's chains (frames as column matrices, F' = F R_k).
+    """Walk the seed's chains with independent rotation matrices.
 
-    Returns {"inboard": (o, F), "outboard": (o, F), "hinges": {name: (axis, origin)}}."""
-    F = np.column_stack([[math.sin(psi), math.cos(psi), 0.0], [-math.cos(psi), math.sin(psi), 0.0], [0, 0, 1.0]])
+    Frames as column matrices, F' = F R_k.
+
+    Returns {"inboard": (o, F), "outboard": (o, F), "hinges": {name: (axis, origin)}}.
+    """
+    F = np.column_stack([[math.sin(psi), math.cos(psi), 0.0], [-math.cos(psi), math.sin(psi), 0.0],
+                         [0, 0, 1.0]])
     o = e * F[:, 1]
     hinges = {}
     if seq == "LFP":
@@ -722,11 +779,13 @@ def blade_geometry(seq, e, de, psi, beta, zeta, theta_bearing):
 def _random_case(rng, seq):
     u_ = lambda a, b: float(rng.uniform(a, b))
     vec = lambda s: rng.uniform(-s, s, 3)
-    p = params(u_(0.02, 0.08), N=3, hinge_sequence=seq, hinge_separation=u_(0.1, 0.5), num_elements=7,
-               inflow_model=["prescribed", "uniform", "pitt_peters"][int(rng.integers(3))],
-               drag_coefficients=[0.008, 0.01, 0.4], twist=-0.2, flap_spring=u_(0, 5e4), lag_spring=u_(1e4, 5e5),
-               flap_damper=u_(0, 3e3), lag_damper=u_(0, 3e3), pitch_flap_coupling=u_(-0.3, 0.3),
-               pitch_lag_coupling=u_(-0.3, 0.3), lag_hinge_pitch_offset=u_(-0.1, 0.1))
+    p = params(u_(0.02, 0.08), N=3, hinge_sequence=seq, hinge_separation=u_(0.1, 0.5),
+               num_elements=7, inflow_model=["prescribed", "uniform",
+                                             "pitt_peters"][int(rng.integers(3))],
+               drag_coefficients=[0.008, 0.01, 0.4], twist=-0.2, flap_spring=u_(0, 5e4),
+               lag_spring=u_(1e4, 5e5), flap_damper=u_(0, 3e3), lag_damper=u_(0, 3e3),
+               pitch_flap_coupling=u_(-0.3, 0.3), pitch_lag_coupling=u_(-0.3, 0.3),
+               lag_hinge_pitch_offset=u_(-0.1, 0.1))
     rotor = Rotor(p)
     rotor.hub_offset = vec(2.0)
     N = rotor.N
@@ -734,16 +793,20 @@ def _random_case(rng, seq):
     y[:N], y[N:2 * N] = rng.uniform(-0.25, 0.25, N), rng.uniform(-0.2, 0.2, N)
     y[2 * N:4 * N] = rng.uniform(-3, 3, 2 * N)
     y[4 * N + 1:] = [u_(0.02, 0.06), u_(-0.02, 0.02), u_(-0.02, 0.02)]
-    motion = Motion(velocity=vec(40.0), acceleration=vec(8.0), omega=vec(0.8), omega_dot=vec(2.0), gravity=vec(9.8))
-    u = RotorInputs(motion=motion, rotor_speed=u_(20, 32), rotor_accel=u_(-4, 4), collective=u_(0.05, 0.2),
-                    lateral_cyclic=u_(-0.1, 0.1), longitudinal_cyclic=u_(-0.1, 0.1),
-                    control_rates=rng.uniform(-0.5, 0.5, 3), control_accels=rng.uniform(-5, 5, 3), wind=vec(5.0))
+    motion = Motion(velocity=vec(40.0), acceleration=vec(8.0), omega=vec(0.8), omega_dot=vec(2.0),
+                    gravity=vec(9.8))
+    u = RotorInputs(motion=motion, rotor_speed=u_(20, 32), rotor_accel=u_(-4, 4),
+                    collective=u_(0.05, 0.2), lateral_cyclic=u_(-0.1, 0.1),
+                    longitudinal_cyclic=u_(-0.1, 0.1), control_rates=rng.uniform(-0.5, 0.5, 3),
+                    control_accels=rng.uniform(-5, 5, 3), wind=vec(5.0))
     return rotor, y, u
 
 
 @pytest.mark.parametrize("seq", ["LFP", "FPL", "FLP"])
 def test_hinge_moments_and_hub_loads_newton_euler(seq):
-    """At random states (random aircraft motion, hub offset, wind, controls and their rates,
+    """Check the hinge moments and hub loads against Newton-Euler.
+
+    At random states (random aircraft motion, hub offset, wind, controls and their rates,
     couplings, dampers, aerodynamics on), with element accelerations from an independent
     rotation-matrix kinematics differentiated numerically in time:
 
@@ -754,7 +817,8 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
     a = a_o + ω̇×(l + r) + ω×(ω×(l + r)) + 2ω×ṙ + r̈ with ṙ, r̈ from 4th-order central differences
     of r(t) along q(t) = q + q̇t + ½q̈t² (q̈ the model's), ψ(t), and θ(t) of the seed's pitch law
     with quadratic controls (h = 1e-3 s: truncation (Ωh)⁴ ~ 1e-6 relative). Tolerance 1e-5 of the
-    largest moment term."""
+    largest moment term.
+    """
     rng = np.random.default_rng({"LFP": 11, "FPL": 12, "FLP": 13}[seq])
     gl_x, gl_w = np.polynomial.legendre.leggauss(4)
     worst = {}
@@ -768,7 +832,8 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
         bdd, zdd = ev.accel[:, 0], ev.accel[:, 1]
         e, de = props.e, props.de
         mpl = MASS / (R - e)
-        K1, K2, vpo = p["pitch_flap_coupling"], p["pitch_lag_coupling"], p["lag_hinge_pitch_offset"]
+        K1, K2, vpo = (p["pitch_flap_coupling"], p["pitch_lag_coupling"],
+                       p["lag_hinge_pitch_offset"])
         ctl = np.array([u.collective, u.lateral_cyclic, u.longitudinal_cyclic])
         Om, Omd = u.rotor_speed, u.rotor_accel
         mo = u.motion
@@ -783,9 +848,10 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
             return blade_geometry(seq, e, de, psi, b, z, theta - vpo)
 
         def points(gm):
-            """mass points (position, dm) of both segments, and the outboard ones separately."""
+            """Return the mass points (position, dm) of both segments, and the outboard ones."""
             (oi, Fi), (oo, Fo) = gm["inboard"], gm["outboard"]
-            pin = [(oi + s * Fi[:, 1], w * mpl) for s, w in zip(de * (gl_x + 1) / 2, de * gl_w / 2)] if de > 0 else []
+            pin = [(oi + s * Fi[:, 1], w * mpl)
+                   for s, w in zip(de * (gl_x + 1) / 2, de * gl_w / 2)] if de > 0 else []
             L = R - e - de
             pout = [(oo + s * Fo[:, 1], w * mpl) for s, w in zip(L * (gl_x + 1) / 2, L * gl_w / 2)]
             return pin, pout
@@ -809,7 +875,9 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
                     rd = (r[-2] - 8 * r[-1] + 8 * r[1] - r[2]) / (12 * h)
                     rdd = (-r[-2] + 16 * r[-1] - 30 * r[0] + 16 * r[1] - r[2]) / (12 * h * h)
                     arm = l + r[0]
-                    acc = mo.acceleration + np.cross(mo.omega_dot, arm) + np.cross(mo.omega, np.cross(mo.omega, arm)) \
+                    acc = mo.acceleration + np.cross(mo.omega_dot,
+                                                     arm) + np.cross(mo.omega,
+                                                                     np.cross(mo.omega, arm)) \
                         + 2 * np.cross(mo.omega, rd) + rdd
                     out.append((r[0], dm * (mo.gravity - acc)))
                 return out
@@ -843,11 +911,13 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
         fs = MASS * OMEGA**2 * R
         assert np.allclose(hl.force, F_tot, atol=1e-5 * fs), (hl.force, F_tot)
         assert np.allclose(hl.moment, M_tot, atol=1e-5 * fs * R), (hl.moment, M_tot)
-        worst_hub = max(worst_hub, np.max(np.abs(hl.force - F_tot)) / fs, np.max(np.abs(hl.moment - M_tot)) / (fs * R))
+        worst_hub = max(worst_hub, np.max(np.abs(hl.force - F_tot)) / fs,
+                        np.max(np.abs(hl.moment - M_tot)) / (fs * R))
     for name, w in worst.items():
-        record(f"hinge {seq} (4 random states × 3 blades)", f"max abs(M_{name} − (Kq + Cq̇))/scale", 0.0, w, 1e-5,
-               "FD (Ωh)⁴ ~ 1e-6")
-    record(f"hub loads {seq} vs independent Newton-Euler", "max error / (mΩ²R)", 0.0, worst_hub, 1e-5, "FD (Ωh)⁴")
+        record(f"hinge {seq} (4 random states × 3 blades)",
+               f"max abs(M_{name} − (Kq + Cq̇))/scale", 0.0, w, 1e-5, "FD (Ωh)⁴ ~ 1e-6")
+    record(f"hub loads {seq} vs independent Newton-Euler", "max error / (mΩ²R)", 0.0, worst_hub,
+           1e-5, "FD (Ωh)⁴")
 
 
 # =============================================================================================
@@ -882,12 +952,14 @@ def test_builtin_slope_equals_lift_curve_slope():
     h = 1e-4
     cl, cd = af.coefficients(np.array([-h, 0.0, h]), np.zeros(3))
     slope = (cl[2] - cl[0]) / (2 * h)
-    check_close("airfoil builtin", "dc_l/dα at 0", slope, 5.73, 1e-9 * 5.73, "exactly linear below stall")
+    check_close("airfoil builtin", "dc_l/dα at 0", slope, 5.73, 1e-9 * 5.73,
+                "exactly linear below stall")
     assert abs(cl[1]) < 1e-12 and abs(cd[1] - 0.008) < 1e-4
     # attached flow, up to the stall angle: exactly c_l = a α and c_d = d0 + d2 α²
     al = np.radians([2.0, 4.0, -4.0, 8.0, -11.9, 12.0])
     cl, cd = af.coefficients(al, np.zeros(al.size))
-    assert np.allclose(cl, 5.73 * al, rtol=1e-12) and np.allclose(cd, 0.008 + 0.4 * al**2, rtol=1e-12)
+    assert np.allclose(cl, 5.73 * al, rtol=1e-12) and np.allclose(cd, 0.008 + 0.4 * al**2,
+                                                                  rtol=1e-12)
     # and it stalls: past 12° + 4° only the flat plate remains, c_l = sin 2α
     al = np.radians([16.5, 40.0, -70.0])
     cl, _ = af.coefficients(al, np.zeros(al.size))
@@ -902,10 +974,13 @@ def test_table_reproduces_its_points():
     cl_ref = np.array([float(r["cl"]) for r in rows])
     cd_ref = np.array([float(r["cd"]) for r in rows])
     cl, cd = af.coefficients(a, np.zeros_like(a))
-    inner = np.abs(a) < math.pi - 1e-12  # ±180° both map to −180° (wrap); checked for equality below
-    assert np.allclose(cl[inner], cl_ref[inner], atol=1e-12) and np.allclose(cd[inner], cd_ref[inner], atol=1e-12)
+    # ±180° both map to −180° (wrap); checked for equality below
+    inner = np.abs(a) < math.pi - 1e-12
+    assert np.allclose(cl[inner], cl_ref[inner],
+                       atol=1e-12) and np.allclose(cd[inner], cd_ref[inner], atol=1e-12)
     ends = ~inner
-    assert np.allclose(cl_ref[ends], cl_ref[ends][0]) and np.allclose(cd_ref[ends], cd_ref[ends][0])
+    assert np.allclose(cl_ref[ends], cl_ref[ends][0]) and np.allclose(cd_ref[ends],
+                                                                      cd_ref[ends][0])
     assert np.allclose(cl[ends], cl_ref[ends][0], atol=1e-12)
     # midpoints: linear interpolation
     mid = 0.5 * (a[1:] + a[:-1])
@@ -926,4 +1001,5 @@ if __name__ == "__main__":  # print the comparison table (docs/validation_aero.m
     print("|---|---|---|---|---|---|---|")
     mod = sys.modules.get("test_aero_validation")
     for check, q, c, m, tol, why in (mod.REPORT if mod else REPORT):
-        print(f"| {check} | {q} | {c:.6g} | {m:.6g} | {abs(m - c):.2e} | {tol:.2e} | {why} |".replace("×rev", "× rev"))
+        print(f"| {check} | {q} | {c:.6g} | {m:.6g} | {abs(m - c):.2e} | {tol:.2e} | {why} |"
+              .replace("×rev", "× rev"))

@@ -101,8 +101,11 @@ def single(bag, out: Path, *sets):
 
 
 def same_bag(a: Path, b: Path) -> bool:
-    """The same messages (topic, type, bag time, CDR bytes, in order) and the same metadata; the
-    mcap file embeds its own name (the bag directory's), so its bytes differ by that alone."""
+    """Check that two bags hold the same messages and the same metadata.
+
+    The same messages: topic, type, bag time, CDR bytes, in order. The mcap file embeds its own
+    name (the bag directory's), so its bytes differ by that alone.
+    """
     (ma,), (mb,) = list(a.glob("*.mcap")), list(b.glob("*.mcap"))
     meta_a = (a / "metadata.yaml").read_text().replace(ma.name, "BAG")
     meta_b = (b / "metadata.yaml").read_text().replace(mb.name, "BAG")
@@ -172,8 +175,11 @@ def test_statistics_equal_those_of_the_single_run_table(local_batch):
 
 
 def test_reversals_block_by_block_give_the_same_count():
-    """`Reversals` fed in blocks (plateaus, repeated values) gives the points whose rainflow count
-    equals rainflow's count of the whole series."""
+    """Check that reversals fed block by block give the same count.
+
+    `Reversals` fed in blocks (plateaus, repeated values) gives the points whose rainflow count
+    equals rainflow's count of the whole series.
+    """
     rng = np.random.default_rng(1)
     for _ in range(30):
         x = np.round(rng.normal(size=int(rng.integers(2, 200))), 1)  # many repeated values

@@ -26,7 +26,7 @@ def f7(x, d=4):
 
 
 def c81_text(name, tables):
-    """A C81 file from [(mach, alpha, values[alpha, mach])] for CL, CD, CM (9 fields a line)."""
+    """Return C81 text from [(mach, alpha, values[alpha, mach])] for CL, CD, CM (9 per line)."""
     head = f'{name:<30}' + ''.join(f'{c:2d}' for m, a, v in tables for c in (len(m), len(a)))
     lines = [head]
     for mach, alpha, values in tables:
@@ -64,9 +64,12 @@ TEST AIRFOIL 12               11 3 2 4 1 2
 
 
 def test_hand_written_table_exact():
-    """Every number of HAND, read back exactly: the Mach continuation line, row continuation
+    """Check a hand-written table exactly.
+
+    Every number of HAND, read back exactly: the Mach continuation line, row continuation
     lines, run-together negative fields ('-0.0120-0.0130'), the name of columns 1-30. Exact
-    equality: the reader must return float() of each 7-column field, nothing computed."""
+    equality: the reader must return float() of each 7-column field, nothing computed.
+    """
     t = c81.parse(HAND, 'hand.c81')
     assert t.name == 'TEST AIRFOIL 12'
     assert t.cl.mach.tolist() == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
@@ -105,12 +108,15 @@ def test_hand_written_table_exact():
 
 
 def test_hand_written_table_through_airfoil_table(tmp_path):
-    """The core's lookup of HAND at points computed by hand. At alpha 5 deg, M 0.45: CL between
+    """Check the hand-written table read through airfoil_table.
+
+    The core's lookup of HAND at points computed by hand. At alpha 5 deg, M 0.45: CL between
     alpha 0 and 180 at weight 5/180 and between M 0.4 and 0.5 at weight 1/2:
     (1 - w)(-0.0165) + w (1.45), w = 1/36. CD between -10 and 10 at weight 3/4, M within
     [0.3, 0.6] at weight 1/2: 0.25 (0.02) + 0.75 (0.023) = 0.02225. At alpha -90, M 0.95: CD
     clamps to its M 0.6 column, between -180 and -10 at weight 90/170; CL between -180 and 0 at
-    weight 1/2 and M 0.9/1.0 at 1/2. Tolerance 1e-15: a few roundings of numbers of order 1."""
+    weight 1/2 and M 0.9/1.0 at 1/2. Tolerance 1e-15: a few roundings of numbers of order 1.
+    """
     path = tmp_path / 'hand.txt'  # no .c81 extension: detected by content
     path.write_text(HAND)
     af = TableAirfoil(path)
@@ -133,12 +139,15 @@ def _random_table(rng, n_mach, n_alpha):
 
 
 def test_union_grid_resampling_is_exact(tmp_path):
-    """Resampling CL and CD from their own grids onto the union grid changes nothing: at 20,000
+    """Check that union grid resampling is exact.
+
+    Resampling CL and CD from their own grids onto the union grid changes nothing: at 20,000
     random (alpha, M), M also outside every table's range, the core's bilinear lookup equals a
     direct bilinear lookup on each coefficient's own grid (clamped in Mach) to 1e-12. The two
     tables share no grid line except alpha = +-180, CL has 12 Mach numbers (continuation lines)
     and CD 3. Truth: a bilinear function restricted to a sub-rectangle is bilinear. A resampling
-    that interpolated only on one grid, or clamped at the wrong end, fails by O(0.1)."""
+    that interpolated only on one grid, or clamped at the wrong end, fails by O(0.1).
+    """
     rng = np.random.default_rng(12)
     cl = _random_table(rng, 12, 15)
     cd = _random_table(rng, 3, 9)
@@ -220,10 +229,13 @@ BROKEN = [
 
 @pytest.mark.parametrize('what,text,line,words', BROKEN, ids=[b[0] for b in BROKEN])
 def test_broken_table_one_line_error_names_file_and_line(tmp_path, what, text, line, words):
-    """Each damaged table gives one ValueError of one line naming the file and the line where the
+    """Check that a broken table gives a one-line error naming the file and line.
+
+    Each damaged table gives one ValueError of one line naming the file and the line where the
     damage shows (counted by hand). Too few CL alpha rows on line 1 shifts everything after: the
     CL row of line 8 passes as the CD Mach line (1.0, 1.1), and its continuation line 9, read as
-    the first CD row, has no alpha."""
+    the first CD row, has no alpha.
+    """
     path = tmp_path / f'{what.replace(" ", "_")}.tab'
     path.write_text(text)
     with pytest.raises(ValueError) as exc:
@@ -249,10 +261,13 @@ def test_csv_tables_still_read_as_csv():
 
 
 def test_broken_table_refused_through_the_pipeline(tmp_path, capsys):
-    """A malformed file given as the airfoil_table parameter reaches the user as one line naming
+    """Check that a broken table is refused through the pipeline.
+
+    A malformed file given as the airfoil_table parameter reaches the user as one line naming
     the file and line: the schema refuses it (so the node refuses the parameter change with that
     reason), the evaluator prints it as an invalid parameter and exits 1, the pipeline refuses it
-    at start-up and as a change (keeping the old rotor)."""
+    at start-up and as a change (keeping the old rotor).
+    """
     from rotor_dynamics import evaluate
     from rotor_dynamics.core.schema import validate
 
@@ -309,8 +324,11 @@ GENHEL_POINTS = {
 
 
 def test_shipped_table_reproduces_its_source_points():
-    """The shipped C81 reproduces GenHel's SC1095 data points, typed in from the source file,
-    to 1e-12 (the C81 keeps all 4 decimals of the source)."""
+    """Check that the shipped table reproduces its source points.
+
+    The shipped C81 reproduces GenHel's SC1095 data points, typed in from the source file,
+    to 1e-12 (the C81 keeps all 4 decimals of the source).
+    """
     af = TableAirfoil(resolve_data_path(SC1095))
     for (m, a), (cl, cd) in GENHEL_POINTS.items():
         got = af.coefficients(np.radians([a]), np.array([m]))
@@ -324,13 +342,16 @@ def _slope(af, m):
 
 
 def test_shipped_table_lift_slope_and_drag_divergence():
-    """Published SC1095 figures (shared REFERENCE-DATA 2.4, from the GenHel tables): c_l_alpha =
+    """Check the shipped table's lift slope and drag divergence.
+
+    Published SC1095 figures (shared REFERENCE-DATA 2.4, from the GenHel tables): c_l_alpha =
     6.15/rad for M <= 0.3 and 6.99/rad at M 0.5, to 0.01/rad (the quoted 3 digits). Independent
     physics: at M 0.4-0.6 the slope follows Prandtl-Glauert 6.15/sqrt(1 - M^2) within 2 % (the
     table: +0.1, -1.6, +1.0 %), at M 0.7 within 10 % (+8 %: near the critical Mach number the
     measured slope rises above the linear theory). Drag divergence
     at zero lift (dc_d/dM = 0.1, the Douglas definition): the slope of c_d(M) at alpha 0 is
-    below 0.1 up to M 0.8 and above it after, so M_dd = 0.80 +- 0.05 (the Mach grid step)."""
+    below 0.1 up to M 0.8 and above it after, so M_dd = 0.80 +- 0.05 (the Mach grid step).
+    """
     af = TableAirfoil(resolve_data_path(SC1095))
     for m in (0.0, 0.1, 0.2, 0.3):
         assert abs(_slope(af, m) - 6.15) < 0.01
@@ -355,8 +376,11 @@ def test_uh60_config_uses_the_shipped_table():
 
 
 def test_shipped_table_kernel_matches_numpy_reference():
-    """Kernel == numpy reference to 1e-12 with the shipped C81 (Mach-dependent table, 103 alphas
-    by 11 Mach numbers), at 146 kt, so that elements reach past M 0.8."""
+    """Check that the shipped table's kernel path matches the numpy reference.
+
+    Kernel == numpy reference to 1e-12 with the shipped C81 (Mach-dependent table, 103 alphas
+    by 11 Mach numbers), at 146 kt, so that elements reach past M 0.8.
+    """
     from rotor_dynamics.core.dynamics import Motion
     from rotor_dynamics.core.rotor import RotorInputs
 
@@ -383,8 +407,11 @@ def test_shipped_table_kernel_matches_numpy_reference():
 
 
 def test_schema_rejects_nothing_new_for_tables():
-    """airfoil_table stays a plain string in the schema (the file is read when the rotor is
-    built); an unknown choice of the new correction is refused by the schema."""
+    """Check that the schema rejects nothing new for tables.
+
+    airfoil_table stays a plain string in the schema (the file is read when the rotor is
+    built); an unknown choice of the new correction is refused by the schema.
+    """
     from rotor_dynamics.core.schema import validate
 
     with pytest.raises(ParameterError):
@@ -394,11 +421,14 @@ def test_schema_rejects_nothing_new_for_tables():
 
 @pytest.mark.parametrize('uniform', [True, False], ids=['uniform grids', 'irregular grids'])
 def test_table_kernel_matches_numpy_on_both_grid_searches(tmp_path, uniform):
-    """The kernel finds a table cell by division on uniform grids (TableAirfoil refines an
+    """Check that the table kernel matches numpy on both grid searches.
+
+    The kernel finds a table cell by division on uniform grids (TableAirfoil refines an
     alpha grid that lies on a uniform one) and by bisection otherwise; both equal the numpy
     reference's searchsorted to 1e-12 at 120 kt with stall and reverse flow. The irregular
     table's alphas (-180, -97.3, -13.7, 0.4, 9.1, 41.3, 180) and Mach numbers (0.05, 0.33,
-    0.71) lie on no common step, so neither grid is refined."""
+    0.71) lie on no common step, so neither grid is refined.
+    """
     from rotor_dynamics.core.dynamics import Motion
     from rotor_dynamics.core.rotor import RotorInputs
 

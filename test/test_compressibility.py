@@ -34,10 +34,13 @@ def _airfoil():
 
 
 def test_lift_slope_against_prandtl_glauert():
-    """c_l/alpha at alpha = 3 deg (attached: c_l is exactly linear there) against a0/sqrt(1 - M^2)
+    """Check the lift slope against Prandtl-Glauert.
+
+    c_l/alpha at alpha = 3 deg (attached: c_l is exactly linear there) against a0/sqrt(1 - M^2)
     for M 0.30-0.75 (relative 1e-13: a few roundings), held at the M 0.75 value above (the cap),
     exactly a0 at and below M 0.05, and between the two inside [1, PG] (the C2 fade-in).
-    A wrong exponent, a missing cap or a fade-in over the wrong range fails by > 1e-3."""
+    A wrong exponent, a missing cap or a fade-in over the wrong range fails by > 1e-3.
+    """
     af = _airfoil()
     alpha = math.radians(3.0)
     mach = np.linspace(0.0, 1.2, 241)
@@ -57,9 +60,12 @@ def test_lift_slope_against_prandtl_glauert():
 
 
 def test_lift_factor_has_continuous_first_and_second_derivatives():
-    """At the ends of the fade-in (M 0.05 and 0.30) the slope factor is C2: its second divided
+    """Check that the lift factor has continuous first and second derivatives.
+
+    At the ends of the fade-in (M 0.05 and 0.30) the slope factor is C2: its second divided
     differences at spacing h stay O(1) (a C1 break gives O(1/h) jumps in the first derivative's
-    difference, a C0 break O(1/h^2)). Truth: the quintic smoothstep has S' = S'' = 0 at 0 and 1."""
+    difference, a C0 break O(1/h^2)). Truth: the quintic smoothstep has S' = S'' = 0 at 0 and 1.
+    """
     af = _airfoil()
     for m0 in (MACH_ONSET, MACH_ONSET + MACH_ONSET_WIDTH):
         for h in (1e-3, 1e-4):
@@ -72,9 +78,12 @@ def test_lift_factor_has_continuous_first_and_second_derivatives():
 
 
 def test_drag_rise_lock_fourth_power_law():
-    """Delta c_d = 20 (M - M_crit)^4 above M_crit = M_dd - (0.1/80)^(1/3) = M_dd - 0.10772, zero
+    """Check the drag rise against Lock's fourth-power law.
+
+    Delta c_d = 20 (M - M_crit)^4 above M_crit = M_dd - (0.1/80)^(1/3) = M_dd - 0.10772, zero
     below, and dc_d/dM = 0.1 at M_dd (the definition of M_dd the law is built on): central
-    difference at h = 1e-5, error O(h^2) = 1e-9, tolerance 1e-7. Held above M 1."""
+    difference at h = 1e-5, error O(h^2) = 1e-9, tolerance 1e-7. Held above M 1.
+    """
     af = _airfoil()
     mc = MDD - (0.1 / 80.0) ** (1.0 / 3.0)
     assert abs(LOCK_OFFSET - 0.1077217345) < 1e-9
@@ -139,11 +148,14 @@ CASES = [
     'what,extra,speed,collective,mach_range', CASES, ids=[c[0] for c in CASES]
 )
 def test_kernel_matches_numpy_with_compressibility(what, extra, speed, collective, mach_range):
-    """Kernel == numpy reference to 1e-12 relative with the correction on: in hover (every
+    """Check that the kernel matches numpy with compressibility.
+
+    Kernel == numpy reference to 1e-12 relative with the correction on: in hover (every
     element below M_crit = 0.692, only the lift factor acts), at 120 kt (advancing tip past
     M_crit and the cap: drag rise and held factor) and at 170 kt with 20 deg-class angles (the
     kernel's stall/reverse-flow pass calls _builtin with the Mach factors). The Mach range of
-    the elements is asserted so that each case exercises what it claims."""
+    the elements is asserted so that each case exercises what it claims.
+    """
     rotor = Rotor({**ON, **extra})
     rotor.hub_offset = np.array([0.4, -0.1, -1.7])
     rng = np.random.default_rng(4)
@@ -188,8 +200,11 @@ def test_kernel_matches_numpy_with_compressibility(what, extra, speed, collectiv
 
 
 def test_correction_changes_the_loads():
-    """Guard against a correction that never reaches the dynamics: at 120 kt the advancing side's
-    higher lift slope and drag rise change the flap accelerations by more than 1 %."""
+    """Check that the correction changes the loads.
+
+    Guard against a correction that never reaches the dynamics: at 120 kt the advancing side's
+    higher lift slope and drag rise change the flap accelerations by more than 1 %.
+    """
     rng = np.random.default_rng(1)
     off, on = Rotor({}), Rotor(ON)
     y = _state(off, rng)
@@ -207,11 +222,14 @@ def test_correction_changes_the_loads():
 
 
 def test_speed_of_sound_1e6_is_bit_identical_to_the_mach_free_model():
-    """speed_of_sound 1e6 with the correction on gives exactly (==, every bit) the Mach-free
+    """Check that speed_of_sound 1e6 is bit-identical to the Mach-free model.
+
+    speed_of_sound 1e6 with the correction on gives exactly (==, every bit) the Mach-free
     model's kernel derivatives and loads, numpy derivatives, and 72 RK4 steps: below M 0.05 the
     factor is exactly 1 and the drag rise exactly 0 (not merely close). At 1e6 m/s the elements'
     M is below 3e-4. The Mach-free model (correction none) is itself the code before the
-    correction: its kernel results were compared bit for bit against the previous commit."""
+    correction: its kernel results were compared bit for bit against the previous commit.
+    """
     base = {
         'speed_of_sound': 1e6,
         'hinge_sequence': 'FPL',

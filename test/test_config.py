@@ -21,7 +21,7 @@ NAMESPACES = ["/", "/forward_rotor", "/a/b/forward_rotor", "/a/forward_rotor", "
 
 
 def _rclpy_overrides(path, namespace):
-    """The parameter overrides rclpy gives node rotor_dynamics in `namespace` from `path`."""
+    """Return the overrides rclpy gives node rotor_dynamics in `namespace` from `path`."""
     ctx = Context()
     rclpy.init(args=["--ros-args", "--params-file", str(path)], context=ctx)
     try:
@@ -36,8 +36,11 @@ def _rclpy_overrides(path, namespace):
 
 @pytest.mark.parametrize("namespace", NAMESPACES)
 def test_every_key_matches_as_rclpy(tmp_path, namespace):
-    """One section per key form, each setting its own marker parameter: the set of sections
-    applied by rclpy equals the set `section_applies` says, key by key."""
+    """Check that every key matches as in rclpy.
+
+    One section per key form, each setting its own marker parameter: the set of sections
+    applied by rclpy equals the set `section_applies` says, key by key.
+    """
     doc = {key: {"ros__parameters": {f"p{i}": i}} for i, key in enumerate(KEYS)}
     path = tmp_path / "keys.yaml"
     path.write_text(yaml.safe_dump(doc))
@@ -68,8 +71,11 @@ TANDEM = """
 
 @pytest.mark.parametrize("namespace", ["/forward_rotor", "/aft_rotor", "/"])
 def test_tandem_file_gives_each_rotor_its_section(tmp_path, namespace):
-    """A tandem file: each namespace gets its own section plus the shared ones, later sections
-    overriding earlier ones, exactly the values rclpy gives the node."""
+    """Check that the tandem file gives each rotor its section.
+
+    A tandem file: each namespace gets its own section plus the shared ones, later sections
+    overriding earlier ones, exactly the values rclpy gives the node.
+    """
     path = tmp_path / "tandem.yaml"
     path.write_text(TANDEM)
     ours = read_parameter_file(path, namespace=namespace)
@@ -85,7 +91,10 @@ def test_tandem_file_gives_each_rotor_its_section(tmp_path, namespace):
 
 
 def test_later_file_and_later_section_win(tmp_path):
-    """rcl merges every applying section in file order, whatever its specificity."""
+    """Check that the later file and the later section win.
+
+    rcl merges every applying section in file order, whatever its specificity.
+    """
     a = tmp_path / "a.yaml"
     a.write_text("/ns/rotor_dynamics:\n  ros__parameters: {chord: 0.6}\n"
                  "/**:\n  ros__parameters: {chord: 0.5}\n")
@@ -97,11 +106,15 @@ def test_later_file_and_later_section_win(tmp_path):
 
 
 def test_no_applicable_section_and_bad_keys_are_refused(tmp_path):
-    """A file with only other namespaces' sections is an error naming the node and the sections
-    (silently using defaults would fly the wrong rotor); a key rcl cannot parse is refused."""
+    """Check that no applicable section and bad keys are refused.
+
+    A file with only other namespaces' sections is an error naming the node and the sections
+    (silently using defaults would fly the wrong rotor); a key rcl cannot parse is refused.
+    """
     path = tmp_path / "other.yaml"
     path.write_text("/aft_rotor/rotor_dynamics:\n  ros__parameters: {chord: 0.6}\n")
-    with pytest.raises(ParameterError, match="no section applies to node /forward_rotor/rotor_dynamics"):
+    with pytest.raises(ParameterError,
+                       match="no section applies to node /forward_rotor/rotor_dynamics"):
         load_parameters([path], namespace="forward_rotor")
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**/rotor_*:\n  ros__parameters: {chord: 0.6}\n")
@@ -118,9 +131,12 @@ def test_shipped_tandem_configs_have_distinct_hub_frames():
 
 
 def test_evaluator_cli_applies_the_namespace_section(tmp_path):
-    """Through the CLI: `--namespace forward_rotor` with a tandem file writes the forward hub's
+    """Check that the evaluator CLI applies the namespace section.
+
+    Through the CLI: `--namespace forward_rotor` with a tandem file writes the forward hub's
     frame id and radius, not the aft rotor's (the bug: every `*/rotor_dynamics` section was
-    applied, so the last one in the file won)."""
+    applied, so the last one in the file won).
+    """
     from rosbags.highlevel import AnyReader
     from test_evaluate import FAST, TS, run_cli, write_bag
 
@@ -139,12 +155,16 @@ def test_evaluator_cli_applies_the_namespace_section(tmp_path):
 
 
 def test_set_reads_numbers_as_a_user_writes_them():
-    """`--set speed_of_sound=1.0e6` is a number, although YAML 1.1 reads `1.0e6` as a string;
-    names and words stay strings, lists stay lists."""
+    """Check that --set reads numbers as a user writes them.
+
+    `--set speed_of_sound=1.0e6` is a number, although YAML 1.1 reads `1.0e6` as a string;
+    names and words stay strings, lists stay lists.
+    """
     from rotor_dynamics.evaluate import parse_set
 
-    got = parse_set(["speed_of_sound=1.0e6", "radius=1e1", "hinge_sequence=FPL", "hub_position=[0, 0, 1.5]",
-                     "hub_frame_id=nan"])
+    got = parse_set(["speed_of_sound=1.0e6", "radius=1e1", "hinge_sequence=FPL",
+                     "hub_position=[0, 0, 1.5]", "hub_frame_id=nan"])
     assert got == {"speed_of_sound": 1.0e6, "radius": 10.0, "hinge_sequence": "FPL",
                    "hub_position": [0, 0, 1.5], "hub_frame_id": "nan"}
-    assert load_parameters([], {"speed_of_sound": got["speed_of_sound"]})["speed_of_sound"] == 1.0e6
+    assert load_parameters([],
+                           {"speed_of_sound": got["speed_of_sound"]})["speed_of_sound"] == 1.0e6

@@ -17,7 +17,8 @@ def test_config_loads_and_builds(name):
 
 
 def test_uh60_mass_table_reproduces_genhel_moments():
-    # GenHel H60_constants: 116.5 kg, M_beta 385.7 kg m, I_beta 2050.8 kg m^2 (REFERENCE-DATA §2.1); 0.5 % asked.
+    # GenHel H60_constants: 116.5 kg, M_beta 385.7 kg m, I_beta 2050.8 kg m^2 (REFERENCE-DATA
+    # §2.1); 0.5 % asked.
     b = blade_properties(load_parameters(["uh60"]))
     assert b.de == 0.0
     for got, want in ((b.outer.m, 116.5), (b.outer.M, 385.7), (b.outer.I, 2050.8)):

@@ -51,7 +51,7 @@ def theta_dd(t):
 
 
 def feed(pl: Pipeline, n: int, velocities: bool, nan_collective_rate: bool = False) -> np.ndarray:
-    """n controls messages at 50 Hz (positions; velocities too, or NaN for the collective's)."""
+    """Feed n controls messages at 50 Hz (positions; velocities too, or NaN for collective's)."""
     ts = np.arange(n) * T_STEP
     for t in ts:
         ts_s = t / NS
@@ -63,7 +63,7 @@ def feed(pl: Pipeline, n: int, velocities: bool, nan_collective_rate: bool = Fal
 
 
 def interior_rows(ts: np.ndarray, first: int):
-    """Times strictly inside the intervals from sample `first` on, and each one's interval."""
+    """Return times strictly inside the intervals from sample `first` on, and their intervals."""
     frac = np.array([0.1, 0.37, 0.5, 0.83])
     i = np.repeat(np.arange(first, ts.size - 1), frac.size)
     times = ts[i] + np.tile(frac, ts.size - 1 - first) * T_STEP
@@ -71,11 +71,14 @@ def interior_rows(ts: np.ndarray, first: int):
 
 
 def test_acceleration_from_velocities_is_their_slope_and_matches_the_second_derivative():
-    """Collective a sin(ωt) at 1 Hz sent with its velocity at 50 Hz. Inside interval
+    """Check that acceleration from velocities is their slope and matches the second derivative.
+
+    Collective a sin(ωt) at 1 Hz sent with its velocity at 50 Hz. Inside interval
     [t_i, t_i + h] the acceleration is the slope of the interpolated velocity, (v_{i+1} − v_i)/h,
     which for v = aω cos ωt is exactly θ̈(t_mid) · sin(ωh/2)/(ωh/2) (the difference of two
     cosines): checked to 1e-12 of aω². That is the interpolation's own truncation, so also
-    |U_ACCS − θ̈(t_mid)| <= (ωh)²/24 aω² (0.066 %), and the rate is the interpolated velocity."""
+    |U_ACCS − θ̈(t_mid)| <= (ωh)²/24 aω² (0.066 %), and the rate is the interpolated velocity.
+    """
     pl = Pipeline(PARAMS)
     ts = feed(pl, 60, velocities=True)
     times, i = interior_rows(ts, 0)
@@ -96,7 +99,9 @@ def test_acceleration_from_velocities_is_their_slope_and_matches_the_second_deri
 
 
 def test_acceleration_from_positions_only_is_the_3_point_stencil():
-    """The same collective sent as positions only. Each message's rate sample is the 3-point
+    """Check that the acceleration from positions only is the 3-point stencil.
+
+    The same collective sent as positions only. Each message's rate sample is the 3-point
     backward difference r_i = (3θ_i − 4θ_{i−1} + θ_{i−2})/(2h); the slope between two of them,
     the acceleration inside [t_i, t_i + h], is (3θ_{i+1} − 7θ_i + 5θ_{i−1} − θ_{i−2})/(2h²)
     (checked to 1e-9 of aω², the stencil's rounding being ~1e-16/h²). Its Taylor series about
@@ -104,7 +109,8 @@ def test_acceleration_from_positions_only_is_the_3_point_stencil():
     θ̈(t_mid) the error is within that (the O(h²) leading term, 0.46 % at 1 Hz and 50 Hz), and
     with the leading term removed what remains is within the h³ term (so the estimator is
     centred on the interval, not lagging by h/2, which would leave an O(h) error of 6 %). The
-    rate stays the slope of the interpolated positions."""
+    rate stays the slope of the interpolated positions.
+    """
     pl = Pipeline(PARAMS)
     ts = feed(pl, 60, velocities=False)
     times, i = interior_rows(ts, 2)
@@ -123,11 +129,14 @@ def test_acceleration_from_positions_only_is_the_3_point_stencil():
 
 
 def test_nan_velocity_of_one_joint_is_not_known_and_never_drops_the_message():
-    """DESIGN §4: a JointState carrying `rotor` with a NaN collective velocity is accepted (nothing
+    """Check that a NaN velocity of one joint is not known and never drops the message.
+
+    DESIGN §4: a JointState carrying `rotor` with a NaN collective velocity is accepted (nothing
     dropped); the collective's rate comes from its positions (the interval slope, truth: the
     positions sent), the cyclic rates from their velocities (0.01, −0.02 exactly, not zeros) and Ω
     from the rotor velocity. An infinite velocity is still bad input and drops the message; a NaN
-    rotor velocity leaves Ω as it was."""
+    rotor velocity leaves Ω as it was.
+    """
     pl = Pipeline(PARAMS)
     ts = feed(pl, 10, velocities=False, nan_collective_rate=True)
     assert pl.health.dropped["controls"] == 0 and len(pl.controls.stamps) == 10
@@ -145,9 +154,12 @@ def test_nan_velocity_of_one_joint_is_not_known_and_never_drops_the_message():
 
 
 def test_batched_controls_with_nan_velocities_equal_one_by_one():
-    """add_controls_many == add_controls one by one, exactly, with NaN velocities mixed in (per
+    """Check that batched controls with NaN velocities equal one by one.
+
+    add_controls_many == add_controls one by one, exactly, with NaN velocities mixed in (per
     joint, in repeated joints, in `rotor`), messages without velocities, and joints missing from
-    some messages: the same held samples, rate flags, control-rate samples, Ω samples, counts."""
+    some messages: the same held samples, rate flags, control-rate samples, Ω samples, counts.
+    """
     rng = np.random.default_rng(8)
     payloads, stamps = [], []
     for k in range(240):
@@ -243,7 +255,9 @@ def fpl_flap_errors(velocities: bool, step_ns: int, exact_positions: bool):
 
 @pytest.mark.parametrize("velocities", [True, False], ids=["with velocities", "positions only"])
 def test_fpl_response_to_moving_controls_needs_the_pitch_acceleration(velocities):
-    """Truth: the F-P-L blades (flap and lag) integrated with the exact analytic pitch schedule
+    """Check that the FPL response to moving controls needs the pitch acceleration.
+
+    Truth: the F-P-L blades (flap and lag) integrated with the exact analytic pitch schedule
     (θ, θ̇, θ̈ of a 1 Hz collective and cyclic at every RK stage), in 15 m/s forward flight.
 
     (1) With the exact positions, the pipeline's rates and accelerations from 50 Hz controls
@@ -253,7 +267,8 @@ def test_fpl_response_to_moving_controls_needs_the_pitch_acceleration(velocities
     order with the sample rate (50 -> 200 Hz: the truncation of linear interpolation, h²; ratio
     > 8 of the ideal 16; measured 16.0), while with zero accelerations it does not converge
     (> 0.8 of itself: θ̈ missing is an O(1) error, the issue's 3.7e-4 rad at ~1 Hz of the
-    multibody check)."""
+    multibody check).
+    """
     err, err0 = fpl_flap_errors(velocities, T_STEP, exact_positions=True)
     assert err0 > 5e-5 and err < err0 / 20, (err, err0)
     e50, z50 = fpl_flap_errors(velocities, T_STEP, exact_positions=False)
@@ -264,11 +279,14 @@ def test_fpl_response_to_moving_controls_needs_the_pitch_acceleration(velocities
 
 @pytest.mark.parametrize("velocities", [True, False], ids=["with velocities", "positions only"])
 def test_published_pitch_rate_is_the_control_rate(velocities):
-    """blade_states' pitch velocity of every blade, at output instants on the controls' stamps
+    """Check that the published pitch rate is the control rate.
+
+    blade_states' pitch velocity of every blade, at output instants on the controls' stamps
     (collective only, K1 = K2 = 0, so θ̇_k = θ̇0): with velocities exactly the velocity sent
     (truth: aω cos ωt, 1e-12); from positions only, the slope of the last interval
     (θ_k − θ_{k−1})/h (the held slope at the newest sample, causal), which is within the
-    midpoint truncation aω³h²/24 of θ̇(t_k − h/2)."""
+    midpoint truncation aω³h²/24 of θ̇(t_k − h/2).
+    """
     pl = Pipeline(PARAMS)
     ts = np.arange(30) * T_STEP
     for t in ts:

@@ -1,5 +1,6 @@
-"""Physical facts the rotor core must reproduce (REFERENCE-DATA.md §1.1-1.2), with tolerances
-justified next to each assertion.
+"""Physical facts the rotor core must reproduce (REFERENCE-DATA.md §1.1-1.2).
+
+Tolerances are justified next to each assertion.
 
 Conventions (seed / DESIGN): hub-body x forward, y right, z down; β up, ζ positive lagging;
 state y = [β_1..N, ζ_1..N, β̇_1..N, ζ̇_1..N, ψ, λ0, λs, λc].
@@ -54,7 +55,8 @@ def vacuum_rotor(seq: str, n: int = 1, **kw) -> Rotor:
 
 def steady_inputs(collective: float = 0.0, g: float = 0.0) -> RotorInputs:
     """Steady hub (no aircraft motion), constant Ω, gravity zero or along the shaft z (down)."""
-    return RotorInputs(motion=Motion(gravity=np.array([0.0, 0.0, g])), rotor_speed=OMEGA, collective=collective)
+    return RotorInputs(motion=Motion(gravity=np.array([0.0, 0.0, g])), rotor_speed=OMEGA,
+                       collective=collective)
 
 
 def about_inner_hinge(props) -> SegmentMass:
@@ -64,7 +66,10 @@ def about_inner_hinge(props) -> SegmentMass:
 
 
 def hinge_data(rotor: Rotor):
-    """((e_flap, flap moments), (e_lag, lag moments)) per the derivation in the module docstring."""
+    """Return ((e_flap, flap moments), (e_lag, lag moments)).
+
+    Per the derivation in the module docstring.
+    """
     P = rotor.props
     whole = about_inner_hinge(P)
     if rotor.sequence == "LFP":
@@ -73,7 +78,10 @@ def hinge_data(rotor: Rotor):
 
 
 def blade_jacobian(rotor: Rotor, u: RotorInputs, y0: np.ndarray, eps: float = 1e-6) -> np.ndarray:
-    """Central finite-difference Jacobian of the blade part (first 4N entries) of rotor.derivatives."""
+    """Return the central finite-difference Jacobian of the blade part of rotor.derivatives.
+
+    The blade part is the first 4N entries.
+    """
     n = 4 * rotor.N
     J = np.empty((n, n))
     for j in range(n):
@@ -103,8 +111,10 @@ def jacobi_terms(rotor: Rotor, y: np.ndarray, theta: float, g: float):
     q = dict(beta=b, zeta=z, theta=np.full(N, theta))
     qdd = dict(beta=zero, zeta=zero, theta=zero)
     P = rotor.props
-    i2, o2 = chain(rotor.sequence, P.e, P.de, psik, 0.0, 0.0, q, dict(beta=bd, zeta=zd, theta=zero), qdd)
-    i0, o0 = chain(rotor.sequence, P.e, P.de, psik, OMEGA, 0.0, q, dict(beta=zero, zeta=zero, theta=zero), qdd)
+    i2, o2 = chain(rotor.sequence, P.e, P.de, psik, 0.0, 0.0, q,
+                   dict(beta=bd, zeta=zd, theta=zero), qdd)
+    i0, o0 = chain(rotor.sequence, P.e, P.de, psik, OMEGA, 0.0, q,
+                   dict(beta=zero, zeta=zero, theta=zero), qdd)
     T2 = _segment_T(P.inner, i2) + _segment_T(P.outer, o2)
     T0 = _segment_T(P.inner, i0) + _segment_T(P.outer, o0)
     K = rotor.restraints
@@ -145,7 +155,9 @@ def _jacobi_setup(seq: str, n: int, azimuth_step: float):
 # ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("seq", SEQUENCES)
 def test_jacobi_integral_rate_vanishes_on_the_equations_of_motion(seq):
-    """dh/dt = ∇h · f(y) = 0 at arbitrary large-amplitude states: the integrator-free form of the
+    """Check that the Jacobi integral rate vanishes on the equations of motion.
+
+    dh/dt = ∇h · f(y) = 0 at arbitrary large-amplitude states: the integrator-free form of the
     Jacobi integral, evaluated with a complex step (no subtraction error, so exact to rounding).
 
     A wrong inertia, gyroscopic, centrifugal, spring or gravity term shows up as an O(1) relative
@@ -212,7 +224,9 @@ def _jacobi_task(args):
 
 
 def test_jacobi_integral_conserved_over_50_revolutions():
-    """h = T2 − T0 + V_spring − ∫g·r dm is constant along rotor.step trajectories.
+    """Check that the Jacobi integral is conserved over 50 revolutions.
+
+    h = T2 − T0 + V_spring − ∫g·r dm is constant along rotor.step trajectories.
 
     Run: 6 blades with large flap/lag amplitudes, e = 0.6 m, Δe = 0.4 m, springs, gravity along
     the shaft, 50 revolutions at Δψ = 6° (3000 RK4 steps per sequence) plus 5 revs at 3°; the
@@ -230,7 +244,8 @@ def test_jacobi_integral_conserved_over_50_revolutions():
     1.6e-9 F-P-L, 1.1e-9 F-L-P); the integrator-free test above checks dh/dt = 0 to
     1e-12 (measured <= 2.5e-14).
     """
-    tasks = [(seq, FAST_STEP, FAST_REVS) for seq in SEQUENCES] + [(seq, 0.5 * FAST_STEP, 5) for seq in SEQUENCES]
+    tasks = [(seq, FAST_STEP, FAST_REVS)
+             for seq in SEQUENCES] + [(seq, 0.5 * FAST_STEP, 5) for seq in SEQUENCES]
     results = [_jacobi_task(t) for t in tasks]
     for i, seq in enumerate(SEQUENCES):
         (worst, drift5), (_, drift5_half) = results[i], results[i + len(SEQUENCES)]
@@ -265,20 +280,22 @@ def _integrate(rotor, u, y, azimuth_step, T):
 def test_rk4_fourth_order_convergence(aero):
     """Error at t = 1 rev vs a Δψ = 0.5° reference; halving Δψ from 8° → 4° → 2° divides it by 16.
 
-    Steps in the asymptotic range: measured ratios 16.4 and 16.3 (vacuum), 17.3 and 16.1 (aero). 16° is not yet
-    asymptotic. The aero case keeps μ = 0.11 (no reverse flow outboard of the cut-out) and every
-    element's angle of attack inside the exactly linear range of the built-in airfoil (|α| ≤ 12°;
-    measured −9.7° … 8.5° over the revolution, with a 2.5 m cut-out and θ0 = 0.25): the stall
-    transition is only C² (quintic smoothstep over 4°), and an element crossing it adds a local
-    error of order h⁴ at the crossing step, which keeps ratios pre-asymptotic at these steps
-    (measured 17.3 and 11.7 with the default cut-out, θ0 = 0.12, β̇0 = 1 rad/s). The reference's own error is
-    (0.5/2)^4 = 1/256 of the 2° error, which moves a ratio by < 0.5 %, so 16 ± 20 % (the brief's
-    band) is dominated by the next term of the error expansion, not by the reference.
+    Steps in the asymptotic range: measured ratios 16.4 and 16.3 (vacuum), 17.3 and 16.1 (aero).
+    16° is not yet asymptotic. The aero case keeps μ = 0.11 (no reverse flow outboard of the
+    cut-out) and every element's angle of attack inside the exactly linear range of the built-in
+    airfoil (|α| ≤ 12°; measured −9.7° … 8.5° over the revolution, with a 2.5 m cut-out and θ0 =
+    0.25): the stall transition is only C² (quintic smoothstep over 4°), and an element crossing it
+    adds a local error of order h⁴ at the crossing step, which keeps ratios pre-asymptotic at these
+    steps (measured 17.3 and 11.7 with the default cut-out, θ0 = 0.12, β̇0 = 1 rad/s). The
+    reference's own error is (0.5/2)^4 = 1/256 of the 2° error, which moves a ratio by < 0.5 %, so
+    16 ± 20 % (the brief's band) is dominated by the next term of the error expansion, not by the
+    reference.
     """
     n = 4
     if aero:  # default rotor (L-F-P, uniform inflow), forward flight, cyclic, gravity
         rotor = Rotor(dict(num_blades=n, root_cutout=2.5))
-        u = RotorInputs(motion=Motion(velocity=np.array([20.0, 0.0, 0.0]), omega=np.array([0.05, -0.03, 0.0]),
+        u = RotorInputs(motion=Motion(velocity=np.array([20.0, 0.0, 0.0]),
+                                      omega=np.array([0.05, -0.03, 0.0]),
                                       gravity=np.array([0.0, 0.0, 9.80665])), rotor_speed=OMEGA,
                         collective=0.25, lateral_cyclic=0.02, longitudinal_cyclic=-0.04)
         amp, rate = (0.05, 0.1), 0.3
@@ -322,7 +339,9 @@ def _expected(rotor):
 @pytest.mark.parametrize("de", [0.0, 0.5])
 @pytest.mark.parametrize("springs", [False, True], ids=["no_springs", "springs"])
 def test_rotating_natural_frequencies(seq, de, springs):
-    """ν_β² = 1 + e M_β/I_β + K_β/(I_β Ω²), ν_ζ² = e M_ζ/I_ζ + K_ζ/(I_ζ Ω²), with the hinge and
+    """Check the rotating natural frequencies.
+
+    ν_β² = 1 + e M_β/I_β + K_β/(I_β Ω²), ν_ζ² = e M_ζ/I_ζ + K_ζ/(I_ζ Ω²), with the hinge and
     moments chosen per sequence as derived in the module docstring.
 
     The formulas are exact for the linearized vacuum equations, so the only error is the central
@@ -345,8 +364,11 @@ def test_rotating_natural_frequencies(seq, de, springs):
 
 @pytest.mark.parametrize("seq", SEQUENCES)
 def test_uniform_blade_frequency_closed_form(seq):
-    """Uniform blade from the hinge to the tip, Δe = 0: ν_β² − 1 = ν_ζ² = 3ē/(2(1−ē)).
-    At ē = 0.05 that is 0.078947 (REFERENCE-DATA §1.1). Same 1e-6 justification as above."""
+    """Check the uniform blade frequency closed form.
+
+    Uniform blade from the hinge to the tip, Δe = 0: ν_β² − 1 = ν_ζ² = 3ē/(2(1−ē)).
+    At ē = 0.05 that is 0.078947 (REFERENCE-DATA §1.1). Same 1e-6 justification as above.
+    """
     R = 8.0
     ebar = 0.05
     rotor = vacuum_rotor(seq, 1, radius=R, hinge_offset=ebar * R, hinge_separation=0.0)
@@ -366,7 +388,8 @@ def test_flap_frequency_time_domain():
     linear interpolation: the curvature vanishes at a sinusoid's zero, so the timing error is
     O(Δψ³) per crossing ~ 1e-5 rev, divided by the 4 periods measured.
     """
-    rotor = vacuum_rotor("FLP", 1, hinge_offset=0.4, hinge_separation=0.5, flap_spring=3e4, azimuth_step=2 * DEG)
+    rotor = vacuum_rotor("FLP", 1, hinge_offset=0.4, hinge_separation=0.5, flap_spring=3e4,
+                         azimuth_step=2 * DEG)
     u = steady_inputs()
     nb, _ = _expected(rotor)
     y = rotor.initial_state()
@@ -391,7 +414,9 @@ def test_flap_frequency_time_domain():
 @pytest.mark.parametrize("seq", SEQUENCES)
 @pytest.mark.parametrize("de", [0.0, 0.5])
 def test_coriolis_flapping_up_leads(seq, de):
-    """β > 0, β̇ > 0, ζ = ζ̇ = 0: ζ̈ < 0 (the blade accelerates in lead, ζ positive lag) and
+    """Check that Coriolis flapping up leads.
+
+    β > 0, β̇ > 0, ζ = ζ̇ = 0: ζ̈ < 0 (the blade accelerates in lead, ζ positive lag) and
     ζ̈ ≈ −2Ω β β̇ I_βζ / I_ζ to first order.
 
     I_βζ = ∫ ρ_β ρ_ζ dm over the mass that both flaps and lags (ρ_β, ρ_ζ: distances from the flap
@@ -426,11 +451,14 @@ def test_coriolis_flapping_up_leads(seq, de):
 # ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("de", [0.0, 0.7])
 def test_uniform_blade_mass_moments(de):
-    """Uniform blade of mass m from e to R, mass per length μ = m/(R−e): outboard of a hinge at
+    """Check the uniform blade mass moments.
+
+    Uniform blade of mass m from e to R, mass per length μ = m/(R−e): outboard of a hinge at
     distance L from the tip the moments about the hinge are μL, μL²/2, μL³/3 (so with Δe = 0,
     M = μ(R−e)²/2, I = μ(R−e)³/3); the Δe segment about the inner hinge has μΔe, μΔe²/2, μΔe³/3.
     Gauss-Legendre (3 points) integrates these polynomials exactly, so only rounding remains:
-    1e-12 relative (the brief's)."""
+    1e-12 relative (the brief's).
+    """
     R, e, m = 8.178, 0.381, 116.5
     p = validate(dict(radius=R, hinge_offset=e, hinge_separation=de, blade_mass=m))
     P = blade_properties(p)
@@ -451,15 +479,19 @@ def test_uniform_blade_mass_moments(de):
 
 
 def test_piecewise_linear_mass_table_is_integrated_exactly():
-    """A mass table that starts inboard of the inner hinge, has knots on both sides of the outer
+    """Check that a piecewise-linear mass table is integrated exactly.
+
+    A mass table that starts inboard of the inner hinge, has knots on both sides of the outer
     hinge and ends before the tip (zero beyond, per the schema), against scipy quad with the knots
     as break points (adaptive, epsrel 1e-13 on each smooth piece). The core's per-interval 3-point
     Gauss rule is exact for the piecewise-cubic integrands, so the two agree to rounding/quad
-    accuracy: 1e-11 relative."""
+    accuracy: 1e-11 relative.
+    """
     R, e, de = 8.0, 0.5, 0.6
     radii = [0.3, 0.8, 1.0, 1.05, 1.4, 3.0, 5.5, 7.2]
     mpl = [40.0, 35.0, 22.0, 30.0, 14.0, 11.0, 9.5, 16.0]
-    p = validate(dict(radius=R, hinge_offset=e, hinge_separation=de, mass_radii=radii, mass_per_length=mpl))
+    p = validate(dict(radius=R, hinge_offset=e, hinge_separation=de, mass_radii=radii,
+                      mass_per_length=mpl))
     P = blade_properties(p)
     f = lambda r: np.interp(r, radii, mpl, left=0.0, right=0.0)
 
@@ -485,17 +517,18 @@ def test_piecewise_linear_mass_table_is_integrated_exactly():
 def test_lag_damper_damping_ratio(seq, target):
     """With a lag damper C_ζ the lag eigenvalue has damping ratio −Re s/|s| = C_ζ/(2 I_ζ ν_ζ Ω).
 
-    About β = ζ = 0 (θ = 0) the lag equation is decoupled from flap, I_ζ ζ̈ + C_ζ ζ̇ + I_ζ ν_ζ²Ω² ζ = 0,
-    so with ν_ζ the UNDAMPED frequency and the ratio defined as −Re s/|s| (|s| = ν_ζ Ω exactly)
-    the formula is exact for any damping, not just small damping; the test uses 5 % and 30 %.
-    (Reading the frequency off Im s instead would be off by 1 − √(1−ζ²): 4.6 % at 30 %.) Only
+    About β = ζ = 0 (θ = 0) the lag equation is decoupled from flap, I_ζ ζ̈ + C_ζ ζ̇ + I_ζ ν_ζ²Ω² ζ
+    = 0, so with ν_ζ the UNDAMPED frequency and the ratio defined as −Re s/|s| (|s| = ν_ζ Ω
+    exactly) the formula is exact for any damping, not just small damping; the test uses 5 % and 30
+    %. (Reading the frequency off Im s instead would be off by 1 − √(1−ζ²): 4.6 % at 30 %.) Only
     the finite-difference Jacobian error remains (~1e-10): tolerance 1e-6.
     """
     rotor0 = vacuum_rotor(seq, 1, hinge_offset=0.4, hinge_separation=0.5, lag_spring=2e4)
     _, nz = _expected(rotor0)
     _, (_, lag) = hinge_data(rotor0)
     C = target * 2.0 * lag.I * nz * OMEGA
-    rotor = vacuum_rotor(seq, 1, hinge_offset=0.4, hinge_separation=0.5, lag_spring=2e4, lag_damper=C)
+    rotor = vacuum_rotor(seq, 1, hinge_offset=0.4, hinge_separation=0.5, lag_spring=2e4,
+                         lag_damper=C)
     ev = _modal_frequencies(rotor)
     s = ev[np.argmin(np.abs(np.abs(ev) - nz * OMEGA))]   # the lag pair (flap is at ~1.05/rev)
     assert abs(s.imag) > 0.0
@@ -505,13 +538,17 @@ def test_lag_damper_damping_ratio(seq, target):
 
 @pytest.mark.parametrize("seq", SEQUENCES)
 def test_equilibrium_state_is_steady_in_hover(seq):
-    """Rotor.equilibrium_state: in axisymmetric hover the blades' equilibrium is a fixed point of
+    """Check that the equilibrium state is steady in hover.
+
+    Rotor.equilibrium_state: in axisymmetric hover the blades' equilibrium is a fixed point of
     the equations (every β̈, ζ̈ and λ̇0 vanish), with positive coning and mean lag (drag lags
     the blade) and momentum inflow λ0 = √(C_T/2)/B. Tolerances: Newton converged to round-off
-    (1e-9 of Ω² for the accelerations); the inflow identity is exact at λ̇0 = 0."""
+    (1e-9 of Ω² for the accelerations); the inflow identity is exact at λ̇0 = 0.
+    """
     rotor = Rotor({"hinge_sequence": seq, "hinge_separation": 0.2 if seq != "LFP" else 0.0,
                    "inflow_model": "uniform", "lag_spring": 2e4})
-    u = RotorInputs(motion=Motion(acceleration=np.array([0.0, 0.0, -9.80665])), rotor_speed=27.0, collective=0.32)
+    u = RotorInputs(motion=Motion(acceleration=np.array([0.0, 0.0, -9.80665])), rotor_speed=27.0,
+                    collective=0.32)
     y = rotor.equilibrium_state(u)
     N = rotor.N
     dy = rotor.derivatives(y, u)

@@ -25,9 +25,11 @@ VH = math.sqrt(CT / 2.0) / B   # hover induced velocity ratio on the effective d
 
 
 def settle(model, lam, mu, lam_free, coeffs=(CT / B ** 2, 0.0, 0.0), tip=B, revs=400):
-    """RK4 in rotor time τ = Ωt (step 0.1 rad) of the model's own rates from `lam` until the
-    rates vanish to 1e-15 of the state (or `revs` revolutions): the state it flies to (RK4's
-    fixed points are the rates' roots, whatever the step) and the largest |λ| on the way.
+    """Integrate the model's own inflow rates from `lam` with RK4 until they vanish.
+
+    RK4 in rotor time τ = Ωt (step 0.1 rad), until the rates vanish to 1e-15 of the state (or
+    `revs` revolutions). Return the state it flies to (RK4's fixed points are the rates' roots,
+    whatever the step) and the largest |λ| on the way.
     """
     lam = np.array(lam, float)
     c = np.array(coeffs, float)
@@ -52,7 +54,9 @@ def settle(model, lam, mu, lam_free, coeffs=(CT / B ** 2, 0.0, 0.0), tip=B, revs
 @pytest.mark.parametrize("model", ["uniform", "pitt_peters"])
 @pytest.mark.parametrize("x", [-2.2, -3.0, -5.0])
 def test_windmill_brake_state_matches_momentum_theory(model, x):
-    """Truth: v/v_h = −x/2 − √(x²/4 − 1) for x = V/v_h < −2 (the root the model reaches from
+    """Check that the windmill brake state matches momentum theory.
+
+    Truth: v/v_h = −x/2 − √(x²/4 − 1) for x = V/v_h < −2 (the root the model reaches from
     hover inflow, the stable one). Tolerance 1e-9 relative: 400 revolutions of RK4 settle the
     lag (time constant under 5 rad) far below that; the old χ = 90° in Pitt-Peters couples
     λ0 to λc here and would still give the same axial root (μ = 0), so the skew is tested below.
@@ -65,7 +69,9 @@ def test_windmill_brake_state_matches_momentum_theory(model, x):
 
 @pytest.mark.parametrize("x", [-0.5, -1.0, -1.5, -1.8, -1.95])
 def test_vortex_ring_region_follows_the_normal_working_branch_bounded(x):
-    """Truth: what the model does for −2 < V/v_h < 0, where momentum theory has no valid
+    """Check that the vortex ring region follows the normal working branch, bounded.
+
+    Truth: what the model does for −2 < V/v_h < 0, where momentum theory has no valid
     solution: its mass flow √(μ² + λ²) gives the normal-working root −x/2 + √(x²/4 + 1)
     (continuous in x, at most 1 + √2 as x → −2); 1e-9 as above. So the total inflow stays
     positive: the model has no ideal autorotation (λ = 0) in axial descent, a limit stated in
@@ -80,7 +86,9 @@ def test_vortex_ring_region_follows_the_normal_working_branch_bounded(x):
 
 @pytest.mark.parametrize("lam_free", [-0.08, -0.15])
 def test_wake_skew_in_forward_descent(lam_free):
-    """Truth: Pitt-Peters' steady gradient λc = (15π/32) tan(χ/2) λ0 / B (per r/R on the disc
+    """Check the wake skew in forward descent.
+
+    Truth: Pitt-Peters' steady gradient λc = (15π/32) tan(χ/2) λ0 / B (per r/R on the disc
     of radius B R) with χ = atan(μ/|λ0 + λ_f|) < 90° for a wake going up (λ < 0), and λs = 0.
     1e-8 relative: settled RK4. The old χ = 90° gives tan(45°) = 1, 1.5-4× these gradients.
     """
@@ -96,7 +104,9 @@ def test_wake_skew_in_forward_descent(lam_free):
 
 
 def test_skew_angle_definition_is_symmetric_in_the_disc_plane():
-    """Truth: the flow mirrored in the disc plane (λ → −λ with the induced field mirrored) is the
+    """Check that the skew angle definition is symmetric in the disc plane.
+
+    Truth: the flow mirrored in the disc plane (λ → −λ with the induced field mirrored) is the
     same physical flow: χ(−λ) = χ(λ) = atan(μ/|λ|), and V_T, V_m unchanged.
     """
     for mu, lt in ((0.1, 0.05), (0.02, 0.3), (0.3, 0.01)):
@@ -108,7 +118,9 @@ def test_skew_angle_definition_is_symmetric_in_the_disc_plane():
 
 
 def test_tip_loss_is_the_effective_disc_in_every_row():
-    """Truth: similarity. With tip loss B the model is Pitt-Peters on a disc of radius R_e = B R:
+    """Check that tip loss is the effective disc in every row.
+
+    Truth: similarity. With tip loss B the model is Pitt-Peters on a disc of radius R_e = B R:
     the same dimensional flow as a B = 1 rotor of radius R_e with the same loads, i.e. in that
     rotor's units C_T' = C_T/B⁴, C_s' = C_s/B⁵ (moments carry one more R), λ0' = λ0/B, μ' = μ/B,
     λ_f' = λ_f/B, and gradients per r/R_e in units of Ω R_e equal to ours per r/R in Ω R. So
@@ -139,7 +151,9 @@ def test_tip_loss_is_the_effective_disc_in_every_row():
 
 
 def test_kernel_stage_through_descent_equals_numpy():
-    """Truth: the numpy reference, 1e-12, along a sweep from climb through the vortex-ring region
+    """Check that a kernel stage through descent equals numpy.
+
+    Truth: the numpy reference, 1e-12, along a sweep from climb through the vortex-ring region
     into the windmill brake state at μ = 0 and μ = 0.05 (χ crossing 90° at λ = 0).
     """
     for mu in (0.0, 0.05):

@@ -1,4 +1,6 @@
-"""The core's inertia dynamics against the independent sympy Lagrange derivation (test/oracles/lagrange.py).
+"""The core's inertia dynamics against the independent sympy Lagrange derivation.
+
+The derivation is test/oracles/lagrange.py.
 
 Both evaluate Lagrange's equations (25a-b) for the same rigid blade; they differ only in
 round-off, so 1e-9 relative (of the largest term scale) is a tight but safe bound.

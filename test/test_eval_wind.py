@@ -1,5 +1,6 @@
-"""The evaluator reads the wind (DESIGN §8, `--wind-topic`): hovering in a headwind through the
-CLI equals flying forward at the same airspeed in still air.
+"""The evaluator reads the wind (DESIGN §8, `--wind-topic`).
+
+Hovering in a headwind through the CLI equals flying forward at the same airspeed in still air.
 
 Truth: Galilean invariance of the aerodynamics (the air-relative velocity is all the blade
 elements and the inflow see; gravity and the inertia terms do not depend on a constant
@@ -28,16 +29,18 @@ def _bag(path, v_body, wind=None, wind_frame="odom", seconds=1.0):
         co = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=TS)
         ci = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=TS)
         cc = w.add_connection("/controls", "sensor_msgs/msg/JointState", typestore=TS)
-        cw = w.add_connection("/wind", "geometry_msgs/msg/Vector3Stamped", typestore=TS) if wind else None
+        cw = w.add_connection("/wind", "geometry_msgs/msg/Vector3Stamped",
+                              typestore=TS) if wind else None
         for i in range(int(seconds * 50) + 1):
             t = T0 + i * 20_000_000
             w.write(co, t, TS.serialize_cdr(odom_msg(t, q=q, v=v_body), co.msgtype))
             w.write(ci, t, TS.serialize_cdr(imu_msg(t), ci.msgtype))
             w.write(cc, t, TS.serialize_cdr(controls_msg(t, b1s=0.05), cc.msgtype))
             if wind is not None and i % 10 == 0:
-                m = T["geometry_msgs/msg/Vector3Stamped"](header=_header(t, wind_frame),
-                                                          vector=T["geometry_msgs/msg/Vector3"](
-                                                              x=float(wind[0]), y=float(wind[1]), z=float(wind[2])))
+                m = T["geometry_msgs/msg/Vector3Stamped"](
+                    header=_header(t, wind_frame),
+                    vector=T["geometry_msgs/msg/Vector3"](x=float(wind[0]), y=float(wind[1]),
+                                                          z=float(wind[2])))
                 w.write(cw, t, TS.serialize_cdr(m, cw.msgtype))
     return path
 
@@ -71,9 +74,11 @@ def test_headwind_hover_equals_forward_flight(tmp_path):
 
 def test_wind_in_an_unknown_frame_is_refused_and_counted(tmp_path):
     still, _ = _table(tmp_path, "still", _bag(tmp_path / "still", (0.0, 0.0, 0.0)))
-    hover, err = _table(tmp_path, "map", _bag(tmp_path / "map", (0.0, 0.0, 0.0), (-V, 0, 0), "map"))
+    hover, err = _table(tmp_path, "map",
+                        _bag(tmp_path / "map", (0.0, 0.0, 0.0), (-V, 0, 0), "map"))
     # five fed (the sixth is stamped after the last output instant), all refused
-    assert "(wind 5)" in err and "of those, wind 5 in a frame that is not the odometry's" in err, err
+    assert ("(wind 5)" in err
+            and "of those, wind 5 in a frame that is not the odometry's" in err), err
     _same(hover, still)
 
 
@@ -104,7 +109,9 @@ def _hover_bag_at(path, z, effort=None, seconds=1.0):
 
 
 def test_odometry_position_reaches_the_ground_effect(tmp_path):
-    """Through the CLI, the hub height comes from the odometry position: with uniform inflow in
+    """Check that the odometry position reaches the ground effect.
+
+    Through the CLI, the hub height comes from the odometry position: with uniform inflow in
     hover the induced inflow at a given thrust is k_G times its value out of ground effect, with
     k_G = 1 − (R/4z)² (Cheeseman-Bennett at equal thrust). Each run's λ0 is normalised by its
     own momentum value √(C_T/2) from the CSV's thrust column, so the ratio of the two runs is
@@ -117,7 +124,8 @@ def test_odometry_position_reaches_the_ground_effect(tmp_path):
     """
     R = 8.178
     base = ["--set", "shaft_tilt_forward=0", "--set", "hub_position=[0,0,0]",
-            "--set", "ground_height=0", "--set", "airfoil_table=", "--set", "speed_of_sound=1000000.0",
+            "--set", "ground_height=0", "--set", "airfoil_table=", "--set",
+            "speed_of_sound=1000000.0",
             "--set", "gravity=0"]   # the thrust column is then the aerodynamic thrust alone
 
     def normalised(name, z, model):
@@ -135,7 +143,9 @@ def test_odometry_position_reaches_the_ground_effect(tmp_path):
 
 
 def test_rotor_effort_drives_a_free_rotor_through_the_cli(tmp_path):
-    """The `rotor` joint effort reaches the free rotor speed (DESIGN §8): in vacuum with no
+    """Check that the rotor effort drives a free rotor through the CLI.
+
+    The `rotor` joint effort reaches the free rotor speed (DESIGN §8): in vacuum with no
     gravity a drive torque Q spins the rotor up at Q/(I_drive + Σ I_blade), which lies between
     Q/(I_drive + N m R²) (all blade mass at the tip) and Q/I_drive (massless blades); without
     the effort Ω stays put (1e-4 rad/s: the lag transient trades a little angular momentum).

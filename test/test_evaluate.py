@@ -1,5 +1,7 @@
-"""rotor-dynamics-eval (DESIGN §6): round trips, determinism, the output grid, namespaces, CSV/PNG,
-every bad-input case (message, exit status, nothing pre-existing touched) and no rclpy import.
+"""rotor-dynamics-eval (DESIGN §6).
+
+Round trips, determinism, the output grid, namespaces, CSV/PNG, every bad-input case (message, exit
+status, nothing pre-existing touched) and no rclpy import.
 
 Bags are written here with rosbags; the rotor is coarsened with --set to keep every run short.
 """
@@ -28,13 +30,15 @@ ROOT = Path(__file__).resolve().parent.parent
 TS = get_typestore(Stores.ROS2_JAZZY)
 NS = 1_000_000_000
 T0 = 1_700_000_000 * NS + 7_000_000          # deliberately off the output grid
-FAST = ["--params", "uh60", "--set", "azimuth_step=0.35", "--set", "num_elements=4", "--set", "publish_rate=20",
-        "--set", "inflow_model=uniform"]
-FAST_OVERRIDES = {"azimuth_step": 0.35, "num_elements": 4, "publish_rate": 20.0, "inflow_model": "uniform"}
+FAST = ["--params", "uh60", "--set", "azimuth_step=0.35", "--set", "num_elements=4", "--set",
+        "publish_rate=20", "--set", "inflow_model=uniform"]
+FAST_OVERRIDES = {"azimuth_step": 0.35, "num_elements": 4, "publish_rate": 20.0,
+                  "inflow_model": "uniform"}
 
 T = TS.types
 Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
-V3, Quat, Point = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"], T["geometry_msgs/msg/Point"]
+V3, Quat, Point = (T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"],
+                   T["geometry_msgs/msg/Point"])
 
 
 def _header(t_ns, frame=""):
@@ -47,31 +51,44 @@ def _v3(v):
 
 
 def odom_msg(t_ns, q=(0, 0, 0, 1), v=(0, 0, 0), w=(0, 0, 0)):
-    P = T["geometry_msgs/msg/Pose"](position=Point(x=0.0, y=0.0, z=0.0), orientation=Quat(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+    P = T["geometry_msgs/msg/Pose"](position=Point(x=0.0, y=0.0, z=0.0),
+                                    orientation=Quat(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                                     w=float(q[3])))
     tw = T["geometry_msgs/msg/Twist"](linear=_v3(v), angular=_v3(w))
     return T["nav_msgs/msg/Odometry"](header=_header(t_ns, "odom"), child_frame_id="base_link",
-                                      pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=P, covariance=np.zeros(36)),
-                                      twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=tw, covariance=np.zeros(36)))
+                                      pose=T["geometry_msgs/msg/PoseWithCovariance"](
+                                          pose=P, covariance=np.zeros(36)),
+                                      twist=T["geometry_msgs/msg/TwistWithCovariance"](
+                                          twist=tw, covariance=np.zeros(36)))
 
 
 def imu_msg(t_ns, f=(0, 0, 9.80665), w=(0, 0, 0)):
     z9 = np.zeros(9)
-    return T["sensor_msgs/msg/Imu"](header=_header(t_ns, "base_link"), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
-                                    orientation_covariance=z9, angular_velocity=_v3(w), angular_velocity_covariance=z9,
-                                    linear_acceleration=_v3(f), linear_acceleration_covariance=z9)
+    return T["sensor_msgs/msg/Imu"](header=_header(t_ns, "base_link"),
+                                    orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
+                                    orientation_covariance=z9, angular_velocity=_v3(w),
+                                    angular_velocity_covariance=z9, linear_acceleration=_v3(f),
+                                    linear_acceleration_covariance=z9)
 
 
 def controls_msg(t_ns, th0=0.3, a1s=0.0, b1s=0.02, omega=27.0):
-    return T["sensor_msgs/msg/JointState"](header=_header(t_ns), name=["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"],
-                                           position=np.array([th0, a1s, b1s, 0.0]), velocity=np.array([0.0, 0.0, 0.0, omega]),
+    return T["sensor_msgs/msg/JointState"](header=_header(t_ns),
+                                           name=["collective", "lateral_cyclic",
+                                                 "longitudinal_cyclic", "rotor"],
+                                           position=np.array([th0, a1s, b1s, 0.0]),
+                                           velocity=np.array([0.0, 0.0, 0.0, omega]),
                                            effort=np.zeros(0))
 
 
-def write_bag(path: Path, duration=1.0, storage="sqlite3", topics=("odom", "imu", "controls"), nan_imu=(), odom_type=None,
-              extra=None, t0=T0, bag_time_offset=3_000_000):
-    """A hover-like input: level, still, IMU +g, fixed controls, 50 Hz; bag time lags the stamp."""
+def write_bag(path: Path, duration=1.0, storage="sqlite3", topics=("odom", "imu", "controls"),
+              nan_imu=(), odom_type=None, extra=None, t0=T0, bag_time_offset=3_000_000):
+    """Write a hover-like input: level, still, IMU +g, fixed controls, 50 Hz.
+
+    Bag time lags the stamp.
+    """
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu", "controls": "sensor_msgs/msg/JointState"}
+    types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu",
+             "controls": "sensor_msgs/msg/JointState"}
     if odom_type:
         types["odom"] = odom_type
     n = int(round(duration * 50)) + 1
@@ -90,9 +107,11 @@ def write_bag(path: Path, duration=1.0, storage="sqlite3", topics=("odom", "imu"
                     msg = odom_msg(t) if types[k].endswith("Odometry") else imu_msg(t)
                 else:
                     msg = controls_msg(t)
-                recs.append((t + bag_time_offset, conns[k], TS.serialize_cdr(msg, conns[k].msgtype)))
+                recs.append((t + bag_time_offset, conns[k],
+                             TS.serialize_cdr(msg, conns[k].msgtype)))
             if extra:
-                recs.append((t, sc, TS.serialize_cdr(T["std_msgs/msg/String"](data="hi"), "std_msgs/msg/String")))
+                recs.append((t, sc, TS.serialize_cdr(T["std_msgs/msg/String"](data="hi"),
+                                                     "std_msgs/msg/String")))
         recs.sort(key=lambda r: r[0])
         for t, c, raw in recs:
             w.write(c, t, raw)
@@ -105,8 +124,8 @@ def run_cli(args, env=None, cwd=None):
     e.pop("ROTOR_DYNAMICS_DEBUG", None)
     if env:
         e.update(env)
-    return subprocess.run([sys.executable, "-m", "rotor_dynamics.evaluate", *map(str, args)], capture_output=True,
-                          text=True, env=e, cwd=cwd or ROOT, timeout=300)
+    return subprocess.run([sys.executable, "-m", "rotor_dynamics.evaluate", *map(str, args)],
+                          capture_output=True, text=True, env=e, cwd=cwd or ROOT, timeout=300)
 
 
 def read_bag(path: Path):
@@ -123,14 +142,16 @@ def snapshot(d: Path) -> dict[str, str]:
     """Every file under d with its content hash (to prove nothing was touched)."""
     res = {}
     for p in sorted(d.rglob("*")):
-        res[str(p.relative_to(d))] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+        res[str(p.relative_to(d))] = (hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file()
+                                      else "dir")
     return res
 
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     d = tmp_path_factory.mktemp("in")
-    return {"sqlite3": write_bag(d / "in_sqlite"), "mcap": write_bag(d / "in_mcap", storage="mcap")}
+    return {"sqlite3": write_bag(d / "in_sqlite"),
+            "mcap": write_bag(d / "in_mcap", storage="mcap")}
 
 
 def expected_grid(first, last, rate):
@@ -146,7 +167,8 @@ def test_round_trip(bags, tmp_path, fmt_in, fmt_out):
     res = run_cli([bags[fmt_in], "-o", out, "--storage", fmt_out, *FAST])
     assert res.returncode == 0, res.stderr
     assert "wrote" in res.stderr and "skipped 0" in res.stderr
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "temporary files left behind"
+    assert not [p for p in tmp_path.iterdir()
+                if p.name.startswith(".")], "temporary files left behind"
     bag = read_bag(out)
     assert set(bag) == {"/hub_wrench", "/blade_states"}
     assert bag["/hub_wrench"]["type"] == "geometry_msgs/msg/WrenchStamped"
@@ -162,7 +184,8 @@ def test_round_trip(bags, tmp_path, fmt_in, fmt_out):
     assert w.header.frame_id == "rotor_hub"
     assert w.wrench.force.z > 10_000.0                      # collective 0.3 rad: the rotor lifts
     js = bag["/blade_states"]["msgs"][-1][2]
-    assert list(js.name) == [f"blade_{k}_{q}" for k in range(1, 5) for q in ("flap", "lag", "pitch")] + ["rotor"]
+    assert list(js.name) == [f"blade_{k}_{q}" for k in range(1, 5)
+                             for q in ("flap", "lag", "pitch")] + ["rotor"]
     assert js.velocity[-1] == pytest.approx(27.0)
 
 
@@ -185,7 +208,8 @@ def test_bit_identical_and_same_as_pipeline(bags, tmp_path):
     assert run_cli([bags["sqlite3"], "-o", b, *FAST]).returncode == 0
     ra, rb = read_bag(a), read_bag(b)
     for topic in ra:
-        assert [(t, raw) for t, raw, _ in ra[topic]["msgs"]] == [(t, raw) for t, raw, _ in rb[topic]["msgs"]]
+        assert ([(t, raw) for t, raw, _ in ra[topic]["msgs"]]
+                == [(t, raw) for t, raw, _ in rb[topic]["msgs"]])
     # the same numbers as feeding the pipeline by hand in header-stamp order (as the node does)
     pl = Pipeline(load_parameters(["uh60"], FAST_OVERRIDES))
     msgs = []
@@ -202,10 +226,12 @@ def test_bit_identical_and_same_as_pipeline(bags, tmp_path):
             elif kind == "imu":
                 pl.add_imu(t, (0, 0, 0), (0, 0, 9.80665))
             else:
-                pl.add_controls(t, ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"], [0.3, 0.0, 0.02, 0.0], [0, 0, 0, 27.0])
+                pl.add_controls(t, ["collective", "lateral_cyclic", "longitudinal_cyclic",
+                                    "rotor"], [0.3, 0.0, 0.02, 0.0], [0, 0, 0, 27.0])
             i += 1
         forces.append(pl.advance(tk).force)
-    got = [(m.wrench.force.x, m.wrench.force.y, m.wrench.force.z) for _, _, m in ra["/hub_wrench"]["msgs"]]
+    got = [(m.wrench.force.x, m.wrench.force.y, m.wrench.force.z)
+           for _, _, m in ra["/hub_wrench"]["msgs"]]
     assert np.array_equal(np.array(got), np.array(forces))
 
 
@@ -213,7 +239,8 @@ def test_namespace_multiple_bags_csv_plot(tmp_path):
     first = write_bag(tmp_path / "part1", duration=0.5)
     second = write_bag(tmp_path / "part2", duration=0.5, t0=T0 + 520_000_000, storage="mcap")
     out, csv, png = tmp_path / "o", tmp_path / "t.csv", tmp_path / "p.png"
-    res = run_cli([first, second, "-o", out, "--namespace", "/main_rotor", "--csv", csv, "--plot", png, *FAST])
+    res = run_cli([first, second, "-o", out, "--namespace", "/main_rotor", "--csv", csv, "--plot",
+                   png, *FAST])
     assert res.returncode == 0, res.stderr
     bag = read_bag(out)
     assert set(bag) == {"/main_rotor/hub_wrench", "/main_rotor/blade_states"}
@@ -221,12 +248,14 @@ def test_namespace_multiple_bags_csv_plot(tmp_path):
     assert n == len(expected_grid(T0, T0 + 520_000_000 + 25 * 20_000_000, 20.0))
     lines = csv.read_text().splitlines()
     header = lines[0].split(",")
-    assert header[:17] == ["stamp_ns", "time", "fx", "fy", "fz", "mx", "my", "mz", "thrust", "torque", "power",
-                           "lambda0", "lambda_s", "lambda_c", "coning", "rotor_azimuth", "rotor_speed"]
+    assert header[:17] == ["stamp_ns", "time", "fx", "fy", "fz", "mx", "my", "mz", "thrust",
+                           "torque", "power", "lambda0", "lambda_s", "lambda_c", "coning",
+                           "rotor_azimuth", "rotor_speed"]
     assert header[17:] == [f"blade_{k}_{q}" for k in range(1, 5) for q in ("flap", "lag", "pitch")]
     assert len(lines) == n + 1
     rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
-    stamps = [m.header.stamp.sec * NS + m.header.stamp.nanosec for _, _, m in bag["/main_rotor/hub_wrench"]["msgs"]]
+    stamps = [m.header.stamp.sec * NS + m.header.stamp.nanosec
+              for _, _, m in bag["/main_rotor/hub_wrench"]["msgs"]]
     assert [int(line.split(",")[0]) for line in lines[1:]] == stamps
     fz = [m.wrench.force.z for _, _, m in bag["/main_rotor/hub_wrench"]["msgs"]]
     assert np.array_equal(rows[:, 4], np.array(fz))
@@ -278,7 +307,8 @@ def test_existing_output_is_refused(bags, tmp_path, which):
     else:
         targets[which].write_text("precious")
     before = snapshot(tmp_path)
-    res = run_cli([bags["sqlite3"], "-o", targets["bag"], "--csv", targets["csv"], "--plot", targets["plot"], *FAST])
+    res = run_cli([bags["sqlite3"], "-o", targets["bag"], "--csv", targets["csv"], "--plot",
+                   targets["plot"], *FAST])
     _assert_error(res, str(targets[which]), "already exists", "refusing to overwrite")
     assert snapshot(tmp_path) == before
 
@@ -359,14 +389,18 @@ def test_nan_messages_are_skipped_and_counted(tmp_path):
     assert res.returncode == 0, res.stderr
     assert "skipped 3 non-finite/bad messages (imu 3)" in res.stderr
     wrench = read_bag(out)["/hub_wrench"]["msgs"]
-    assert all(np.isfinite([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]).all() for _, _, m in wrench)
+    assert all(np.isfinite([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]).all()
+               for _, _, m in wrench)
     # --quiet still reports the skipped messages
     res = run_cli([bag, "-o", tmp_path / "out2", "--quiet", *FAST])
     assert "skipped 3" in res.stderr
 
 
 def test_failure_while_writing_leaves_nothing(bags, tmp_path, monkeypatch):
-    """An exception after the bag was written (here: in the plot) leaves no output and no temp files."""
+    """Check that an exception after the bag was written leaves no output and no temp files.
+
+    The exception is raised in the plot.
+    """
     import rotor_dynamics.plotting as plotting
 
     def broken(*a, **k):
@@ -375,7 +409,8 @@ def test_failure_while_writing_leaves_nothing(bags, tmp_path, monkeypatch):
     monkeypatch.setattr(plotting, "plot_table", broken)
     params = load_parameters(["uh60"], FAST_OVERRIDES)
     with pytest.raises(ev.EvalError, match="No space left"):
-        ev.evaluate_bags([bags["sqlite3"]], tmp_path / "out", params, csv=tmp_path / "t.csv", plot=tmp_path / "p.png")
+        ev.evaluate_bags([bags["sqlite3"]], tmp_path / "out", params, csv=tmp_path / "t.csv",
+                         plot=tmp_path / "p.png")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -383,37 +418,46 @@ def test_failure_while_writing_leaves_nothing(bags, tmp_path, monkeypatch):
 def test_evaluator_imports_no_rclpy(bags, tmp_path):
     poison = tmp_path / "poison"
     (poison / "rclpy").mkdir(parents=True)
-    (poison / "rclpy" / "__init__.py").write_text("raise ImportError('rclpy is poisoned for this test')\n")
+    (poison / "rclpy"
+     / "__init__.py").write_text("raise ImportError('rclpy is poisoned for this test')\n")
     code = ("import sys, runpy\n"
             "sys.argv = ['rotor-dynamics-eval', *sys.argv[1:]]\n"
             "from rotor_dynamics import evaluate\n"
             "rc = evaluate.main(sys.argv[1:])\n"
-            "bad = sorted(m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.') or m.startswith('rosbag2_py'))\n"
+            "bad = sorted(m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.')"
+            " or m.startswith('rosbag2_py'))\n"
             "assert not bad, bad\n"
             "sys.exit(rc)\n")
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(poison), str(ROOT)])
     args = [str(bags["sqlite3"]), "-o", str(tmp_path / "out"), "--csv", str(tmp_path / "t.csv"),
             "--plot", str(tmp_path / "p.png"), *FAST]
-    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=300)
+    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         env=env, timeout=300)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "out").is_dir() and (tmp_path / "p.png").exists()
     # and the poison works
-    res = subprocess.run([sys.executable, "-c", "import rclpy"], capture_output=True, text=True, env=env)
+    res = subprocess.run([sys.executable, "-c", "import rclpy"], capture_output=True, text=True,
+                         env=env)
     assert res.returncode != 0 and "poisoned" in res.stderr
 
 
 def test_parse_set_yaml_values():
-    assert ev.parse_set(["radius=8", "hub_position=[0, 0, 1.7]", "hinge_sequence=FPL", "imu_includes_gravity=false"]) == {
-        "radius": 8, "hub_position": [0, 0, 1.7], "hinge_sequence": "FPL", "imu_includes_gravity": False}
+    assert ev.parse_set(["radius=8", "hub_position=[0, 0, 1.7]", "hinge_sequence=FPL",
+                         "imu_includes_gravity=false"]) == {
+        "radius": 8, "hub_position": [0, 0, 1.7], "hinge_sequence": "FPL",
+        "imu_includes_gravity": False}
 
 
 # -- the fast paths equal rosbags ----------------------------------------------------------------
 @pytest.mark.parametrize("frame_id", ["", "a", "ab", "abc", "rotor_hub"])
 @pytest.mark.parametrize("m", [1, 2, 13])
 def test_templated_output_equals_rosbags(frame_id, m):
-    """Every templated /hub_wrench and /blade_states message equals rosbags' serialization, for
-    frame ids and joint names of every alignment and odd numbers (the fast path is taken)."""
+    """Check that the templated output equals rosbags.
+
+    Every templated /hub_wrench and /blade_states message equals rosbags' serialization, for
+    frame ids and joint names of every alignment and odd numbers (the fast path is taken).
+    """
     from types import SimpleNamespace
 
     rng = np.random.default_rng(m)
@@ -421,9 +465,11 @@ def test_templated_output_equals_rosbags(frame_id, m):
     odd = [0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308]
     pos, vel = rng.normal(size=(B, m)), rng.normal(size=(B, m))
     pos.flat[:len(odd)], vel.flat[-len(odd):] = odd[:pos.size], odd[-vel.size:]
-    res = SimpleNamespace(stamps=np.array([0, 1, NS - 1, NS, T0, T0 + 1, (2**31 - 1) * NS + NS - 1], np.int64),
+    res = SimpleNamespace(stamps=np.array([0, 1, NS - 1, NS, T0, T0 + 1,
+                                           (2**31 - 1) * NS + NS - 1], np.int64),
                           force=rng.normal(size=(B, 3)), moment=rng.normal(size=(B, 3)) * 1e5,
-                          names=["j" * (k % 5) for k in range(m - 1)] + ["rotor"], positions=pos, velocities=vel)
+                          names=["j" * (k % 5) for k in range(m - 1)] + ["rotor"], positions=pos,
+                          velocities=vel)
     fast = ev._serialize_all(res, frame_id, TS)
     assert fast is not None
     for i in range(B):
@@ -449,7 +495,7 @@ def test_csv_rows_are_repr_of_every_float(tmp_path, shape):
 
 
 def _reference_stream(kind, raws, bag_t):
-    """The per-message decode by rosbags' deserializer (stamp 0: bag time), sorted by stamp."""
+    """Decode per message with rosbags' deserializer (stamp 0: bag time), sorted by stamp."""
     out = []
     for seq, (raw, bt) in enumerate(zip(raws, bag_t)):
         try:
@@ -467,8 +513,11 @@ def _bits(values):
 
 @pytest.mark.parametrize("kind", ["odom", "imu", "accel", "controls"])
 def test_vectorized_decode_equals_rosbags(kind):
-    """`_decode_stream` (numpy over messages of one layout, one by one otherwise) gives what rosbags'
-    deserializer gives, message by message, on odd inputs mixed into runs of ordinary ones."""
+    """Check that the vectorized decode equals rosbags.
+
+    `_decode_stream` (numpy over messages of one layout, one by one otherwise) gives what rosbags'
+    deserializer gives, message by message, on odd inputs mixed into runs of ordinary ones.
+    """
     rng = np.random.default_rng(len(kind))
     typ = ev.INPUT_TYPES[kind]
 
@@ -482,12 +531,16 @@ def test_vectorized_decode_equals_rosbags(kind):
             msg = imu_msg(t_ns, f=vals[:3], w=vals[3:6])
             msg.header.frame_id = frame
         elif kind == "accel":
-            msg = T[typ](header=_header(t_ns, frame), accel=T["geometry_msgs/msg/Accel"](linear=_v3(vals[:3]), angular=_v3(vals[3:6])))
+            msg = T[typ](header=_header(t_ns, frame),
+                         accel=T["geometry_msgs/msg/Accel"](linear=_v3(vals[:3]),
+                                                            angular=_v3(vals[3:6])))
         else:
-            names = names if names is not None else ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
+            names = names if names is not None else ["collective", "lateral_cyclic",
+                                                     "longitudinal_cyclic", "rotor"]
             msg = T[typ](header=_header(t_ns, frame), name=names,
                          position=vals[:len(names) if npos is None else npos].copy(),
-                         velocity=np.resize(vals, len(names) if nvel is None else nvel), effort=np.zeros(0))
+                         velocity=np.resize(vals, len(names) if nvel is None else nvel),
+                         effort=np.zeros(0))
         if nanosec is not None:
             msg.header.stamp.nanosec = nanosec
         return msg
@@ -501,7 +554,7 @@ def test_vectorized_decode_equals_rosbags(kind):
 
     put(make(T0, frame="base_lonk"), big=True)          # an unusual first message of its length
     for i in range(40):
-        t = T0 + (i % 17) * 20_000_000                    # repeated stamps: recording order decides
+        t = T0 + (i % 17) * 20_000_000  # repeated stamps: recording order decides
         put(make(t))
         if i % 7 == 3:
             put(make(t, frame="base_lonk"))               # same length, other frame id
@@ -522,9 +575,9 @@ def test_vectorized_decode_equals_rosbags(kind):
         if kind == "controls" and i % 5 == 2:
             put(make(t, names=["rotor", "collective"], npos=0))          # no positions
         if kind == "controls" and i == 12:
-            put(make(t, nvel=1))                          # velocity of the wrong length (the pipeline refuses it)
+            put(make(t, nvel=1))  # velocity of the wrong length (the pipeline refuses it)
         if kind == "controls" and i % 6 == 1:
-            put(make(t, npos=3, nvel=5))                  # same length, the numbers split differently
+            put(make(t, npos=3, nvel=5))  # same length, the numbers split differently
     for i in range(10):
         put(make(T0 + i, frame="x"))                      # a second layout of its own length
     summary = ev.Summary()
@@ -541,22 +594,28 @@ def test_vectorized_decode_equals_rosbags(kind):
 
 
 def test_ties_across_bags_follow_the_order_of_the_bags(tmp_path):
-    """Overlapping parts with the same stamps and bag times but other values: the later bag's
-    message is the later one (newest wins), as in one bag written in that order, every run."""
+    """Check that ties across bags follow the order of the bags.
+
+    Overlapping parts with the same stamps and bag times but other values: the later bag's
+    message is the later one (newest wins), as in one bag written in that order, every run.
+    """
     def recs(part):
         out = []
         for i in range(26):
             t = T0 + i * 20_000_000
             th0 = 0.3 + 0.05 * part if 10 <= i <= 15 else 0.3
-            out += [("odom", t, odom_msg(t)), ("imu", t, imu_msg(t)), ("controls", t, controls_msg(t, th0=th0))]
+            out += [("odom", t, odom_msg(t)), ("imu", t, imu_msg(t)),
+                    ("controls", t, controls_msg(t, th0=th0))]
         return out
 
     def write(path, parts, storage):
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu", "controls": "sensor_msgs/msg/JointState"}
+        types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu",
+                 "controls": "sensor_msgs/msg/JointState"}
         with Writer(path, version=9, storage_plugin=plugin) as w:
             conns = {k: w.add_connection(f"/{k}", types[k], typestore=TS) for k in types}
-            rows = sorted(((t, j, k, m) for j, p in enumerate(parts) for k, t, m in recs(p)), key=lambda r: (r[0], r[1]))
+            rows = sorted(((t, j, k, m) for j, p in enumerate(parts) for k, t, m in recs(p)),
+                          key=lambda r: (r[0], r[1]))
             for t, _, k, m in rows:
                 w.write(conns[k], t, TS.serialize_cdr(m, types[k]))
         return path

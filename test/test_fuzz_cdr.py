@@ -69,7 +69,7 @@ def _v3(v):
 
 @st.composite
 def messages(draw, kind):
-    """A valid message of `kind` with random numbers, strings, stamp and (controls) lengths."""
+    """Return a valid message of `kind`, random numbers, strings, stamp and (controls) sizes."""
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
     hdr = Header(stamp=Time(sec=draw(secs), nanosec=draw(nsecs)), frame_id=draw(text))
     f = draw(st.lists(floats, min_size=10, max_size=10))
@@ -119,7 +119,7 @@ U32_EXTREMES = [0, 1, 3, 5, 8, 2**31 - 1, 2**31, 2**32 - 1, 0x7FFFFFF8, 1 << 24]
 
 @st.composite
 def corrupted(draw, kind):
-    """A message's CDR bytes, then one or two corruptions (or none)."""
+    """Return a message's CDR bytes, then one or two corruptions (or none)."""
     raw = bytearray(TS.serialize_cdr(draw(messages(kind)), ev.INPUT_TYPES[kind]))
     for _ in range(draw(st.integers(0, 2))):
         op = draw(st.sampled_from(["u32", "truncate", "trailing", "insert", "flip", "none"]))
@@ -147,7 +147,7 @@ def corrupted(draw, kind):
 
 
 def reference(kind, raw):
-    """rosbags' answer: (stamp, payload) or None when it refuses the bytes."""
+    """Return rosbags' answer: (stamp, payload) or None when it refuses the bytes."""
     try:
         return ev._decode(kind, TS.deserialize_cdr(raw, ev.INPUT_TYPES[kind]))
     except Exception:  # noqa: BLE001 - any refusal of rosbags counts as a refusal
@@ -155,7 +155,7 @@ def reference(kind, raw):
 
 
 def bits(payload):
-    """A payload with every float as its 8 bytes (NaN payloads and -0.0 compared exactly)."""
+    """Return a payload, every float as its 8 bytes (NaN payloads and -0.0 compared exactly)."""
     if (
         len(payload) == 4
         and isinstance(payload[0], list)
@@ -197,8 +197,11 @@ def test_fast_path_is_rosbags_or_refuses(kind):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_decode_stream_equals_rosbags(kind):
-    """A batch: one corrupted message, eight copies of its length with other numbers (the numpy
-    path), and a few corrupted variants; stamps 0 take the bag time as in the evaluator."""
+    """Check that the stream decode equals rosbags.
+
+    A batch: one corrupted message, eight copies of its length with other numbers (the numpy
+    path), and a few corrupted variants; stamps 0 take the bag time as in the evaluator.
+    """
 
     @settings(
         derandomize=True,

@@ -23,8 +23,9 @@ B = 0.97   # tip-loss factor used below
 
 
 def steady_lam0(model, CT, mu, lam_free, ge, tip=B):
-    """The root of the model's own λ̇0 (λs = λc = 0 rows do not enter row 0 at μ = 0, and
-    for uniform at all), bracketed on (1e-6, 1): the steady mean inflow at that thrust.
+    """Return the steady mean inflow at that thrust: the root of the model's own λ̇0.
+
+    λs = λc = 0 rows do not enter row 0 at μ = 0, and for uniform at all; bracketed on (1e-6, 1).
     """
     def rate(lam0):
         forcing = np.array([CT / tip ** 2, 0.0, 0.0])
@@ -36,7 +37,9 @@ def steady_lam0(model, CT, mu, lam_free, ge, tip=B):
 @pytest.mark.parametrize("model", ["uniform", "pitt_peters"])
 @pytest.mark.parametrize("z_over_r", [0.5, 0.75, 1.0, 2.0])
 def test_hover_induced_velocity_ratio_is_one_minus_r_over_4z_squared(model, z_over_r):
-    """Truth: Cheeseman-Bennett in hover, v_IGE/v_OGE = 1 − (R/4z)² at equal thrust, with the
+    """Check that the hover induced velocity ratio is 1 − (R/4z)².
+
+    Truth: Cheeseman-Bennett in hover, v_IGE/v_OGE = 1 − (R/4z)² at equal thrust, with the
     OGE value the momentum closed form √(C_T/2)/B. Tolerance 1e-12 relative: a bracketed root
     of a smooth scalar function; a factor applied to the wrong quantity (e.g. to C_T, which
     gives √k_G) misses by ≥ 0.3 %.
@@ -50,7 +53,9 @@ def test_hover_induced_velocity_ratio_is_one_minus_r_over_4z_squared(model, z_ov
 
 
 def test_forward_flight_fade_follows_the_paper():
-    """Truth: λ0 = k_G(μ, λ0) λ0_Glauert, k_G = 1 − (R/4z)²/(1 + (μ/λ0)²), with λ0_Glauert from
+    """Check that the forward flight fade follows the paper.
+
+    Truth: λ0 = k_G(μ, λ0) λ0_Glauert, k_G = 1 − (R/4z)²/(1 + (μ/λ0)²), with λ0_Glauert from
     an independent Newton solution (`inflow.steady_uniform`) at the same C_T, μ, λ_f. 1e-11:
     both are converged roots. Also the fade itself: at μ = 0.15 the deficit is below 5 % of the
     hover deficit (the paper's 1/(1 + (V/v)²)).
@@ -66,7 +71,9 @@ def test_forward_flight_fade_follows_the_paper():
 
 
 def test_rotor_equilibrium_in_ground_effect():
-    """Truth: as above, through the whole rotor (blade-element thrust, the kernel): at each
+    """Check the rotor equilibrium in ground effect.
+
+    Truth: as above, through the whole rotor (blade-element thrust, the kernel): at each
     hover equilibrium λ0 = (1 − (R/4z)²) √(C_T/2)/B with C_T the rotor's own thrust. 1e-9: the
     equilibrium's Newton tolerance. Also: more thrust at the same collective in ground effect.
     """
@@ -86,7 +93,9 @@ def test_rotor_equilibrium_in_ground_effect():
 
 
 def test_numpy_equals_kernel_in_ground_effect_and_descent():
-    """Truth: the numpy reference (inflow.inflow_rates, Rotor.derivatives). The kernel must
+    """Check that numpy equals kernel in ground effect and descent.
+
+    Truth: the numpy reference (inflow.inflow_rates, Rotor.derivatives). The kernel must
     agree to 1e-12 relative on random states with the ground factor on, tip loss, forward flight
     and λ < 0 (the stage and the whole right-hand side).
     """
@@ -120,7 +129,9 @@ def pitched(pitch):
 
 
 def test_hub_height_from_odometry_position_and_attitude():
-    """Truth: a hand rotation. About y by a, h = (h_x, 0, h_z) has world z
+    """Check the hub height from odometry position and attitude.
+
+    Truth: a hand rotation. About y by a, h = (h_x, 0, h_z) has world z
     −h_x sin a + h_z cos a; the kernel column is (R/4z)² with z = z_base + that − ground_height,
     held at z ≥ 0.5 R.
     Exact to rounding (1e-14); also batched (add_many) equals one by one, bit for bit, and a
@@ -170,7 +181,9 @@ def fly(params, height, seconds=0.4):
 
 
 def test_far_from_the_ground_is_bit_identical_to_none_and_near_it_differs():
-    """Truth: (R/4z)² < 2⁻⁵³ makes k_G round to exactly 1, so 1e9 m up must reproduce `none` bit
+    """Check bit-identity with none far from the ground, and a difference near it.
+
+    Truth: (R/4z)² < 2⁻⁵³ makes k_G round to exactly 1, so 1e9 m up must reproduce `none` bit
     for bit (through the pipeline and kernel); at 1.2 R the outputs must differ (a model that
     is never switched on would pass the first check alone).
     """

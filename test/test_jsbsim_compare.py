@@ -36,14 +36,16 @@ import numpy as np
 import pytest
 
 import required_deps
-jsbsim = required_deps.module("jsbsim")   # a collection error if missing (skip: only under the hatch)
+# a collection error if missing (skip: only under the hatch)
+jsbsim = required_deps.module("jsbsim")
 
 from rotor_dynamics.core.dynamics import Motion  # noqa: E402
 from rotor_dynamics.core.rotor import Rotor, RotorInputs  # noqa: E402
 
 FT, SLUG = 0.3048, 14.5939029
 SLUG_FT3 = SLUG / FT**3           # slug/ft^3 -> kg/m^3
-R_FT, CHORD_FT, IB_SLUGFT2, A_LIFT, TWIST, NB = 22.0, 2.25, 1382.0, 6.0, -0.175, 2   # ah1s_rotor.xml
+# ah1s_rotor.xml
+R_FT, CHORD_FT, IB_SLUGFT2, A_LIFT, TWIST, NB = 22.0, 2.25, 1382.0, 6.0, -0.175, 2
 SIGMA = NB * CHORD_FT / (math.pi * R_FT)
 MUS = (0.0, 0.1, 0.2, 0.3)
 E = "propulsion/engine/"
@@ -131,13 +133,15 @@ def run_ours(j, airfoil_table="", revs=8):
     Ib = IB_SLUGFT2 * SLUG * FT**2
     e = 1e-4 * R
     Om = j["rpm"] * 2 * math.pi / 60
-    nu_lag, zeta_lag = 3.0, 0.7   # lag is undriven without drag and free for e -> 0: hold it stiff and damped
+    # lag is undriven without drag and free for e -> 0: hold it stiff and damped
+    nu_lag, zeta_lag = 3.0, 0.7
     p = dict(num_blades=NB, radius=R, chord=c, root_cutout=0.0, tip_loss_factor=1.0, twist=TWIST,
              hinge_offset=e, hinge_separation=0.0, blade_mass=3 * Ib / (R - e) ** 2,
              lag_spring=(nu_lag * Om) ** 2 * Ib, lag_damper=2 * zeta_lag * nu_lag * Om * Ib,
-             air_density=j["rho"] * SLUG_FT3, lift_curve_slope=A_LIFT, drag_coefficients=[0.0, 0.0, 0.0],
-             airfoil_table=airfoil_table, num_elements=20, inflow_model="prescribed", inflow_ratio=j["nu"],
-             rotor_speed=Om, azimuth_step=math.radians(5.0))
+             air_density=j["rho"] * SLUG_FT3, lift_curve_slope=A_LIFT,
+             drag_coefficients=[0.0, 0.0, 0.0], airfoil_table=airfoil_table, num_elements=20,
+             inflow_model="prescribed", inflow_ratio=j["nu"], rotor_speed=Om,
+             azimuth_step=math.radians(5.0))
     rot = Rotor(p)
     # FGRotor's shaft axes are the ah1s body axes (orient pitch 90 deg); trim has p = q = r = 0.
     u = RotorInputs(motion=Motion(velocity=j["uvw"] * FT), rotor_speed=Om, collective=j["theta0"],
@@ -161,9 +165,11 @@ def run_ours(j, airfoil_table="", revs=8):
 
 
 def reverse_flow_table(path, bailey):
-    """Linear lift (c_l = a sin α, no stall, no drag) over the whole circle. bailey=False: the
-    reversed section lifts as if the flow were normal (classical closed forms); bailey=True: its
-    lift changes sign (Bailey's reverse-flow treatment, used by FGRotor's C_T)."""
+    """Linear lift (c_l = a sin α, no stall, no drag) over the whole circle.
+
+    bailey=False: the reversed section lifts as if the flow were normal (classical closed forms);
+    bailey=True: its lift changes sign (Bailey's reverse-flow treatment, used by FGRotor's C_T).
+    """
     al = np.arange(-180.0, 180.01, 0.5)
     cl = A_LIFT * np.sin(np.radians(al))
     if bailey:
@@ -181,7 +187,8 @@ def fgrotor_formulas(j):
     gamma = j["rho"] * A_LIFT * CHORD_FT * R_FT**4 / IB_SLUGFT2
     ct = A_LIFT / 2 * ((1 / 3 + mu**2 / 2 - 4 * mu**3 / (9 * math.pi)) * th0
                        + (1 / 4 + mu**2 / 4) * TWIST + (1 / 2 + mu**2 / 4) * lam) * SIGMA
-    a0 = gamma * ((1 / 6 + 0.04 * mu**3) * lam + (1 / 8 + mu**2 / 8) * th0 + (1 / 10 + mu**2 / 12) * TWIST)
+    a0 = gamma * ((1 / 6 + 0.04 * mu**3) * lam + (1 / 8 + mu**2 / 8) * th0
+                  + (1 / 10 + mu**2 / 12) * TWIST)
     a1 = mu * (2 * lam + 8 / 3 * (th0 + 0.75 * TWIST)) / (1 - mu**2 / 2)
     b1 = 4 / 3 * mu * a0 / (1 + mu**2 / 2)
     bo = math.atan2(j["uvw"][1], j["uvw"][0])   # wind-axis rotation (sideslip in shaft axes)
@@ -206,7 +213,10 @@ def cases(tmp_path_factory):
 
 
 def nfp(a1s, b1s, j):
-    """Shaft-relative flapping -> relative to the no-feathering plane (a1 = a1s + B1s, b1 = b1s − A1s)."""
+    """Convert shaft-relative flapping to flapping relative to the no-feathering plane.
+
+    a1 = a1s + B1s, b1 = b1s − A1s.
+    """
     return a1s + j["B"], b1s - j["A"]
 
 
@@ -216,11 +226,13 @@ def nfp(a1s, b1s, j):
 def test_jsbsim_trim_and_identical_operating_point(cases):
     for mu, c in cases.items():
         j, o = c["jsb"], c["ours"]
-        assert np.max(np.abs(j["residual"][:3])) < 1e-4 and np.max(np.abs(j["residual"][3:])) < 1e-5, mu
+        assert (np.max(np.abs(j["residual"][:3])) < 1e-4
+                and np.max(np.abs(j["residual"][3:])) < 1e-5), mu
         assert abs(j["rpm"] - 324.0) < 0.05 and np.max(np.abs(j["pqr"])) < 1e-12
         assert abs(j["mu"] - mu) < 2e-3
         assert abs(o["mu"] - j["mu"]) < 1e-6
-        # Same total inflow: our hub-plane inflow (down) + μ-tilt of the NFP equals −λ_JSBSim (NFP, up).
+        # Same total inflow: our hub-plane inflow (down) + μ-tilt of the NFP equals −λ_JSBSim (NFP,
+        # up).
         omr = j["rpm"] * 2 * math.pi / 60 * R_FT
         lam_nfp_down = o["lam_hp_down"] + j["B"] * j["uvw"][0] / omr + j["A"] * j["uvw"][1] / omr
         assert abs(lam_nfp_down + j["lam"]) < 1e-9, (mu, lam_nfp_down, j["lam"])
@@ -237,8 +249,8 @@ def test_jsbsim_outputs_are_fgrotor_closed_forms(cases):
 
 
 def test_hover_coning_and_thrust(cases):
-    # Hover: both models reduce to the same linear blade-element theory; ours keeps φ = atan(u_P/u_T)
-    # and U = |u| exactly (0.3 % in a0, 0.6 % in C_T here) -> 1 % and 1.5 %.
+    # Hover: both models reduce to the same linear blade-element theory; ours keeps φ =
+    # atan(u_P/u_T) and U = |u| exactly (0.3 % in a0, 0.6 % in C_T here) -> 1 % and 1.5 %.
     j, o = cases[0.0]["jsb"], cases[0.0]["ours"]
     assert o["a0"] == pytest.approx(j["a0"], rel=0.01)
     assert o["CT"] == pytest.approx(j["CT"], rel=0.015)
@@ -247,19 +259,23 @@ def test_hover_coning_and_thrust(cases):
 
 
 def test_forward_flight_coning(cases):
-    # FGRotor's coning has only the 0.04 μ³ λ series term beyond linear theory (|Δa0| < 0.7 % at μ = 0.3).
+    # FGRotor's coning has only the 0.04 μ³ λ series term beyond linear theory (|Δa0| < 0.7 % at μ
+    # = 0.3).
     for mu in MUS[1:]:
         j, o = cases[mu]["jsb"], cases[mu]["ours"]
         assert o["a0"] == pytest.approx(j["a0"], rel=0.015), mu
 
 
 def test_forward_flight_cyclic_flapping(cases):
-    """a1, b1 relative to the NFP (well conditioned; the shaft-relative a1s, b1s are small differences
+    """Check the forward flight cyclic flapping.
+
+    a1, b1 relative to the NFP (well conditioned; the shaft-relative a1s, b1s are small differences
     of these and the cyclic, which is identical in both runs, so the same absolute bound applies).
 
-    FGRotor keeps the first harmonic only and linear, reverse-flow-free aerodynamics. Higher harmonics
-    of the linear equation alone move b1 by ≈ +7 % and a1 by +0.1 % at μ = 0.3 (docs); nonlinear and
-    reverse-flow aerodynamics move them back part of the way. Budget: a1 1 % + μ²/4, b1 2 % + μ²/2.
+    FGRotor keeps the first harmonic only and linear, reverse-flow-free aerodynamics. Higher
+    harmonics of the linear equation alone move b1 by ≈ +7 % and a1 by +0.1 % at μ = 0.3 (docs);
+    nonlinear and reverse-flow aerodynamics move them back part of the way. Budget: a1 1 % + μ²/4,
+    b1 2 % + μ²/2.
     """
     a1_prev = {"jsb": 0.0, "ours": 0.0}
     b1_prev = dict(a1_prev)
@@ -272,16 +288,21 @@ def test_forward_flight_cyclic_flapping(cases):
         assert b1o == pytest.approx(b1j, rel=tol_b1), (mu, b1o, b1j)
         assert abs(o["a1s"] - j["a1s"]) <= tol_a1 * abs(a1j) + 1e-9
         assert abs(o["b1s"] - j["b1s"]) <= tol_b1 * abs(b1j) + 1e-9
-        # Trends: the disc blows back (a1 > 0) and tilts to the advancing side (b1 > 0), both growing with μ.
+        # Trends: the disc blows back (a1 > 0) and tilts to the advancing side (b1 > 0), both
+        # growing with μ.
         for name, a1, b1 in (("jsb", a1j, b1j), ("ours", a1o, b1o)):
             assert a1 > a1_prev[name] > -1e-12 and b1 > b1_prev[name] > -1e-12, (name, mu)
             a1_prev[name], b1_prev[name] = a1, b1
 
 
 def test_forward_flight_thrust(cases):
-    """C_T differs by at most FGRotor's Bailey reverse-flow terms (σa/2 (4μ³θ0/9π + μ²|λ|/4)) plus
-    1.5 % for the nonlinear section aerodynamics: our built-in airfoil lifts at a/2 (stalling at 8°) in
-    reverse flow, between 'no correction' and Bailey's full sign change, so C_T lies between the two."""
+    """Check the forward flight thrust.
+
+    C_T differs by at most FGRotor's Bailey reverse-flow terms (σa/2 (4μ³θ0/9π + μ²|λ|/4)) plus
+    1.5 % for the nonlinear section aerodynamics: our built-in airfoil lifts at a/2 (stalling at
+    8°) in reverse flow, between 'no correction' and Bailey's full sign change, so C_T lies between
+    the two.
+    """
     for mu in MUS[1:]:
         j, o, f = cases[mu]["jsb"], cases[mu]["ours"], cases[mu]["fg"]
         assert abs(o["CT"] - j["CT"]) <= 0.015 * j["CT"] + f["bailey_terms"], mu
@@ -290,8 +311,12 @@ def test_forward_flight_thrust(cases):
 
 
 def test_reverse_flow_attribution(cases, tmp_path):
-    """At μ = 0.3 replace the section model: with Bailey's reverse-flow lift our C_T comes within 2 % of
-    FGRotor's; with reverse-flow-blind lift within 1 % of FGRotor's expression without the Bailey terms."""
+    """Check the reverse flow attribution.
+
+    At μ = 0.3 replace the section model: with Bailey's reverse-flow lift our C_T comes within 2 %
+    of FGRotor's; with reverse-flow-blind lift within 1 % of FGRotor's expression without the
+    Bailey terms.
+    """
     j, f = cases[0.3]["jsb"], cases[0.3]["fg"]
     bailey = run_ours(j, reverse_flow_table(tmp_path / "bailey.csv", True))
     blind = run_ours(j, reverse_flow_table(tmp_path / "blind.csv", False))

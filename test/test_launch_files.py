@@ -29,7 +29,8 @@ def _console_scripts() -> set[str]:
 
 
 def _strings(tree) -> set[str]:
-    return {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    return {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)
+            and isinstance(n.value, str)}
 
 
 @pytest.mark.parametrize("name", sorted(FILES))
@@ -38,9 +39,11 @@ def test_launch_file_names_only_what_exists(name):
     tree = ast.parse(source, filename=name)
     compile(tree, name, "exec")
     strings = _strings(tree)
-    assert "generate_launch_description" in {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in {n.name
+                                             for n in tree.body if isinstance(n, ast.FunctionDef)}
     scripts = _console_scripts()
-    ours = {s for s in strings if s.startswith("rotor_dynamics_") or s.startswith("rotor-dynamics-")}
+    ours = {s for s in strings if s.startswith("rotor_dynamics_")
+            or s.startswith("rotor-dynamics-")}
     assert ours and ours <= scripts, ours - scripts
     configs = {s for s in strings if s.endswith(".yaml")}
     assert configs and all((ROOT / "config" / c).is_file() for c in configs), configs
@@ -48,13 +51,17 @@ def test_launch_file_names_only_what_exists(name):
                 and getattr(n.func, "id", "") == "DeclareLaunchArgument"}
     assert declared == FILES[name]
     used = {n.args[0].value for n in ast.walk(tree) if isinstance(n, ast.Call)
-            and getattr(n.func, "id", "") == "LaunchConfiguration" and isinstance(n.args[0], ast.Constant)}
+            and getattr(n.func, "id", "") == "LaunchConfiguration"
+            and isinstance(n.args[0], ast.Constant)}
     assert used <= declared, used - declared
 
 
 def test_tandem_launch_gives_distinct_hub_frames():
-    """The two rotors of the tandem launch get distinct namespaces and, through their config
-    files, distinct hub frames."""
+    """Check that the tandem launch gives distinct hub frames.
+
+    The two rotors of the tandem launch get distinct namespaces and, through their config
+    files, distinct hub frames.
+    """
     from rotor_dynamics.config import load_parameters
 
     tree = ast.parse((LAUNCH / "tandem.launch.py").read_text())

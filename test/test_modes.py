@@ -1,5 +1,8 @@
-"""rotor_dynamics.modes: rotor modes against closed forms, Floquet against eigenanalysis and the
-nonlinear time domain, the linear model against the nonlinear model, and the CLI contract."""
+"""rotor_dynamics.modes: rotor modes against closed forms, and the CLI contract.
+
+Floquet against eigenanalysis and the nonlinear time domain, the linear model against the nonlinear
+model.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ W = 16_000 * POUND
 
 
 def vacuum(sequence, N, **extra):
-    """A uniform blade in vacuum, no gravity, Δe ≠ 0, springs on both hinges."""
+    """Return a uniform blade in vacuum, no gravity, Δe ≠ 0, springs on both hinges."""
     p = {
         'hinge_sequence': sequence,
         'num_blades': N,
@@ -69,12 +72,15 @@ def closed_form(p):
 
 @pytest.mark.parametrize('sequence,N', [('LFP', 4), ('FPL', 3), ('FLP', 2)])
 def test_vacuum_frequencies_all_sequences(sequence, N):
-    """Truth: ν_β, ν_ζ of `closed_form` (Δe ≠ 0 generalization of REFERENCE-DATA §1.1-1.2), and
+    """Check the vacuum frequencies of all sequences.
+
+    Truth: ν_β, ν_ζ of `closed_form` (Δe ≠ 0 generalization of REFERENCE-DATA §1.1-1.2), and
     the fixed-frame cyclic modes at (ν ± 1)Ω (§1.6). Every flap mode must sit at ν_β, every lag
     mode at ν_ζ in the rotating frame, to 1e-6 (the A matrix is exact to ~1e-9 and the
     constant-coefficient eigenvalues carry no integration error). Catches a wrong moment about
     the wrong hinge (e vs e + Δe, M_in omitted), a Coleman transform missing −T⁻¹Ṫ, or a
-    progressive/regressive swap. N = 2 and 3 check the forms without differential or cyclic."""
+    progressive/regressive swap. N = 2 and 3 check the forms without differential or cyclic.
+    """
     p = vacuum(sequence, N)
     nb, nz, _ = closed_form(p)
     res = analyze(operating_point(p), 'eigen' if N >= 3 else 'floquet')
@@ -103,10 +109,13 @@ def test_vacuum_frequencies_all_sequences(sequence, N):
 
 @pytest.mark.parametrize('sequence', ['LFP', 'FPL'])
 def test_lag_damper_damping_ratio(sequence):
-    """Truth: ζ = C_ζ/(2 I_ζ ν_ζ Ω) (REFERENCE-DATA §1.2), I_ζ the moment about the lag hinge of
+    """Check the lag damper damping ratio.
+
+    Truth: ζ = C_ζ/(2 I_ζ ν_ζ Ω) (REFERENCE-DATA §1.2), I_ζ the moment about the lag hinge of
     everything it carries. A damper of 3 % critical: the damped frequency is ν√(1 − ζ²). 1e-5:
     the linear system is exact, the only error is the finite-difference one (~1e-9). Catches a
-    damper applied with the wrong inertia or sign, and a damping ratio taken in the fixed frame."""
+    damper applied with the wrong inertia or sign, and a damping ratio taken in the fixed frame.
+    """
     p0 = vacuum(sequence, 4)
     _, nz, Iz = closed_form(p0)
     C = 0.03 * 2 * Iz * nz * OM
@@ -150,12 +159,15 @@ def clean_rotor(**extra):
 
 
 def test_hover_collective_flap_damping_offset_corrected():
-    """Truth: REFERENCE-DATA §1.3: ζ_β = C/(2ν_β), C = (γ/8)(1 − ē)³(1 + ē/3), γ = ρacR⁴/I_β (γ/16
+    """Check the hover collective flap damping, offset-corrected.
+
+    Truth: REFERENCE-DATA §1.3: ζ_β = C/(2ν_β), C = (γ/8)(1 − ē)³(1 + ē/3), γ = ρacR⁴/I_β (γ/16
     for ē = 0, ν = 1); exact for linear lift with lift from the hinge to the tip, no drag and zero
     inflow and coning (the truncation of §1.3 is then nil). 1e-4: the 20-point Gauss quadrature is
     exact for the cubic integrand; the built-in airfoil's lift is linear near α = 0. Catches a
     lost factor in the aerodynamic damping, a wrong moment arm (r instead of r − e), or the
-    damping ratio computed from the wrong frequency."""
+    damping ratio computed from the wrong frequency.
+    """
     p = clean_rotor()
     rot = Rotor(p)
     R, e = p['radius'], p['hinge_offset']
@@ -174,7 +186,9 @@ def test_hover_collective_flap_damping_offset_corrected():
 
 
 def test_regressive_flap_in_forward_flight_keeps_gamma_over_16():
-    """Truth: for uncoupled blades with u_T = x + μ sin ψ the flap damping coefficient is
+    """Check that the regressive flap mode in forward flight keeps γ/16.
+
+    Truth: for uncoupled blades with u_T = x + μ sin ψ the flap damping coefficient is
     C(ψ) = (γ/8)(1 + (4/3)μ sin ψ) (ē = 0), whose mean does not depend on μ; by Liouville's formula
     the two Floquet exponents of a blade then sum to −mean C, so while they stay complex their
     real part is −γ/16 at every μ, and the frequency drops as μ² from its hover value (the
@@ -182,7 +196,8 @@ def test_regressive_flap_in_forward_flight_keeps_gamma_over_16():
     is tiny, lag stiff, inflow zero: the regressive flap exponent must keep Re/Ω = −C/2 to 2e-3
     at μ = 0.1, 0.2 and its rotating frequency fall by a ratio ≈ 4 from μ = 0.1 to 0.2 (±25 %,
     the μ⁴ terms).
-    Catches a Floquet exponent taken from the wrong root of the monodromy, or the wrong branch."""
+    Catches a Floquet exponent taken from the wrong root of the monodromy, or the wrong branch.
+    """
     p = clean_rotor(hinge_offset=0.01, root_cutout=0.01, lag_spring=400_000.0, num_elements=30)
     rot = Rotor(p)
     R = p['radius']
@@ -217,9 +232,12 @@ def uh60_hover():
 
 
 def test_hover_trim_matches_trim(uh60_hover):
-    """Truth: core.trim.trim (a time-domain periodic solution) for the same hover; hover_trim
+    """Check that hover_trim matches trim.
+
+    Truth: core.trim.trim (a time-domain periodic solution) for the same hover; hover_trim
     solves the equilibrium directly. Collective to 0.01°, coning to 0.005°, C_T to 0.1 %: trim's
-    own tolerances. Catches a wrong thrust target (blades' weight) or a wrong attitude."""
+    own tolerances. Catches a wrong thrust target (blades' weight) or a wrong attitude.
+    """
     p, pt = uh60_hover
     ref = trim(p, FlightCondition(weight=W))
     h = pt.trim
@@ -232,10 +250,13 @@ def test_hover_trim_matches_trim(uh60_hover):
 
 
 def test_floquet_in_hover_equals_eigenanalysis(uh60_hover):
-    """Truth: in hover the multiblade system is constant, so the Floquet exponents (monodromy of
+    """Check that Floquet in hover equals eigenanalysis.
+
+    Truth: in hover the multiblade system is constant, so the Floquet exponents (monodromy of
     the RK4 tangent map, branch chosen by harmonic content) must equal the eigenvalues of the
     constant matrix. 2e-5 Ω: RK4 at 5° has a phase error ~(ωh)⁴/120 per step. Catches a wrong
-    relabelling in the 1/N-revolution map, a wrong branch (off by whole revs), a dropped −T⁻¹Ṫ."""
+    relabelling in the 1/N-revolution map, a wrong branch (off by whole revs), a dropped −T⁻¹Ṫ.
+    """
     _, pt = uh60_hover
     eig = analyze(pt, 'eigen')
     flo = analyze(pt, 'floquet')
@@ -263,13 +284,16 @@ def matrix_pencil(z, dt, order):
 
 
 def test_impulse_response_reproduces_floquet_lag_mode():
-    """Truth: the full nonlinear model integrated by the kernel (the simulation the node runs),
+    """Check that the impulse response reproduces the Floquet lag mode.
+
+    Truth: the full nonlinear model integrated by the kernel (the simulation the node runs),
     released from the periodic orbit with a small cyclic lag rate at μ ≈ 0.15. The whirl
     ζ1c + iζ1s of the deviation from the orbit is a sum of damped exponentials; a matrix pencil
     extracts them. The lag progressive and regressive fixed-frame exponents of the Floquet
     analysis must be among them: frequency to 0.2 %, decay rate to 3 % (the pencil on 20
     revolutions with N/rev sidebands). Catches a Floquet frequency on the wrong branch, a
-    damping from the wrong root, or a progressive/regressive mislabel."""
+    damping from the wrong root, or a progressive/regressive mislabel.
+    """
     p = load_parameters(['uh60'], {'num_elements': 10, 'inflow_model': 'uniform'})
     pt = operating_point(p, 0.15 * OM * p['radius'], weight=W, drag_area=2.3)
     res = analyze(pt)
@@ -307,12 +331,15 @@ def test_impulse_response_reproduces_floquet_lag_mode():
 
 
 def test_uh60_fan_plot_values_against_published(uh60_hover):
-    """Truth: the UH-60A articulated rotor's published first flap and lag frequencies at 100 % Ω,
+    """Check the UH-60 fan plot values against the published ones.
+
+    Truth: the UH-60A articulated rotor's published first flap and lag frequencies at 100 % Ω,
     about 1.04/rev and 0.27/rev (GenHel-class data; REFERENCE-DATA §2.1 derives 1.035/rev from the
     GenHel M_β, I_β and ē, and 0.268/rev without and 0.292/rev with the elastomer spring K_ζ).
     In vacuum the model's natural frequencies must be these to 0.5 % (they are the same mass
     moments), flap within 1 % of 1.04 and lag within 10 % of 0.27 (the spring explains the
-    difference, docs/modes.md). Catches a config or mass-table regression."""
+    difference, docs/modes.md). Catches a config or mass-table regression.
+    """
     p = load_parameters(['uh60'], {'air_density': 0.0, 'gravity': 0.0})
     res = analyze(operating_point(p))
     fl = [m for m in res.modes if m.dof == 'flap' and m.form == 'collective'][0]
@@ -333,11 +360,14 @@ def test_uh60_fan_plot_values_against_published(uh60_hover):
 
 
 def test_state_space_step_matches_nonlinear_model(uh60_hover):
-    """Truth: the nonlinear model (kernel RK4) from the trimmed hover with a 0.2° collective step
+    """Check that a state-space step matches the nonlinear model.
+
+    Truth: the nonlinear model (kernel RK4) from the trimmed hover with a 0.2° collective step
     and, separately, a 0.2° lateral cyclic step: the change of hub thrust and of the hub roll
     moment over 1.5 s. The exported (A, B, C, D), simulated by python-control, must follow it to
     3 % of the steady change (the nonlinearity of a 0.2° step is ~1 %). Catches a wrong sign or
-    column of B, a C/D in the wrong frame, a Coleman transform of B or C missing."""
+    column of B, a C/D in the wrong frame, a Coleman transform of B or C missing.
+    """
     import control   # requirements-dev.txt; a missing package must fail, not skip
     p, pt = uh60_hover
     ss = state_space(pt)
@@ -385,8 +415,11 @@ def test_state_space_step_matches_nonlinear_model(uh60_hover):
 
 
 def test_coleman_transform_round_trip():
-    """Truth: q_k = L(ψ) q_mb and q̇_k = L q̇_mb + Ω L' q_mb for a multiblade motion written by hand
-    (coning + a whirling tilt + differential), against the blade angles evaluated directly."""
+    """Check the Coleman transform round trip.
+
+    Truth: q_k = L(ψ) q_mb and q̇_k = L q̇_mb + Ω L' q_mb for a multiblade motion written by hand
+    (coning + a whirling tilt + differential), against the blade angles evaluated directly.
+    """
     N, Om, psi = 4, 20.0, 0.7
     T, _ = coleman_transform(N, 0, psi, Om)
     q0, qc, qs, qd = 0.05, 0.02, -0.01, 0.003
@@ -406,8 +439,11 @@ def test_coleman_transform_round_trip():
 
 
 def test_cli_json_contract_and_errors(tmp_path, capsys):
-    """The DESIGN §11 JSON: conditions with airspeed, rotor_speed, controls, modes with exactly the
-    contract's fields; 2N blade modes; a fan-plot PNG; bad input gives one line and exit 1."""
+    """Check the CLI JSON contract and errors.
+
+    The DESIGN §11 JSON: conditions with airspeed, rotor_speed, controls, modes with exactly the
+    contract's fields; 2N blade modes; a fan-plot PNG; bad input gives one line and exit 1.
+    """
     out = tmp_path / 'modes.json'
     png = tmp_path / 'fan.png'
     rc = main(
@@ -459,11 +495,14 @@ def test_cli_json_contract_and_errors(tmp_path, capsys):
 
 
 def test_trim_window_kernel_loads_equal_numpy_loads():
-    """Truth: the numpy reference path of core.trim's averaging window (Rotor.step and
+    """Check that the trim window's kernel loads equal the numpy loads.
+
+    Truth: the numpy reference path of core.trim's averaging window (Rotor.step and
     Rotor.hub_loads, the equations the Lagrange oracle checks). The window's kernel path (used
     since the modes work made trim 20x faster) must give the same mean loads and flapping to
     1e-9 relative over one revolution in forward flight. Catches a sign or component slip in
-    taking thrust, torque and aerodynamic force from the kernel outputs."""
+    taking thrust, torque and aerodynamic force from the kernel outputs.
+    """
     from rotor_dynamics.core import trim as T
 
     p = load_parameters(['uh60'], {'num_elements': 8, 'azimuth_step': 10 * DEG})
@@ -481,12 +520,15 @@ def test_trim_window_kernel_loads_equal_numpy_loads():
 
 
 def test_clockwise_rotor_mirrors_modes_and_control_gains():
-    """Truth: DESIGN §3: a cw rotor is the mirror image of the ccw one, with the controls keeping
+    """Check that a clockwise rotor mirrors the modes and control gains.
+
+    Truth: DESIGN §3: a cw rotor is the mirror image of the ccw one, with the controls keeping
     their aircraft meaning and the hub loads in the aircraft-fixed frame. So its modes are the
     same, and the steady-state gain of the hub roll moment to lateral cyclic, −C A⁻¹ B + D, is the
     same, while the yaw moment (the rotor torque) reverses with the sense of rotation (1e-6).
     Catches a lateral-cyclic column of B/D without the mirror sign, or loads left in the mirrored
-    computational frame."""
+    computational frame.
+    """
     base = {'num_elements': 8, 'inflow_model': 'uniform'}
     res, gains = {}, {}
     for sense in ('ccw', 'cw'):

@@ -1,5 +1,7 @@
-"""Tests written to kill mutants that survived `make mutation` (docs/validation.md, "Mutation
-testing"). Each docstring names the mutants it kills (mutmut 3.10.0 names) and the truth.
+"""Tests written to kill mutants that survived `make mutation`.
+
+See docs/validation.md, "Mutation testing". Each docstring names the mutants it kills (mutmut
+3.10.0 names) and the truth.
 
 The frames layer (rotor_dynamics/frames.py) was covered only through the ROS node tests, which
 mutmut's in-process selection does not run, and through symmetry checks; these check it against
@@ -22,11 +24,14 @@ EXACT = 1e-14       # sums of a few products of O(1) numbers: round-off only
 
 
 def test_shaft_transform_tilts_the_shaft_top_forward_and_right():
-    """T_ji of eq. 4a written out by hand: T_j T_i =
+    """Check that shaft_transform tilts the shaft top forward and right.
+
+    T_ji of eq. 4a written out by hand: T_j T_i =
     [[ci, 0, si], [−sj si, cj, sj ci], [−cj si, −sj, cj ci]]. Its third row is the hub z axis
     (down the shaft) in body FRD components, so the shaft top −z_hub points (cj si, sj, −cj ci):
     forward for i > 0 and right for j > 0, as the seed and the docstring say.
-    Kills x_shaft_transform__mutmut_* (sign, argument and element mutants)."""
+    Kills x_shaft_transform__mutmut_* (sign, argument and element mutants).
+    """
     i, j = 0.13, -0.07
     ci, si, cj, sj = math.cos(i), math.sin(i), math.cos(j), math.sin(j)
     want = np.array([[ci, 0, si], [-sj * si, cj, sj * ci], [-cj * si, -sj, cj * ci]])
@@ -38,10 +43,13 @@ def test_shaft_transform_tilts_the_shaft_top_forward_and_right():
 
 
 def test_gravity_components_of_a_pitched_and_rolled_body():
-    """Eqs. 41-42, i = 0: nose up by θ puts gravity aft (x = −g sin θ); right wing down by φ
+    """Check the gravity components of a pitched and rolled body.
+
+    Eqs. 41-42, i = 0: nose up by θ puts gravity aft (x = −g sin θ); right wing down by φ
     puts it to the right (y = +g sin φ cos θ); the length stays g for any θ, φ, i (a rotation).
     With i > 0 and a level body, the shaft-top-forward hub frame sees gravity ahead
-    (x = +g sin i). Kills x_gravity_components__mutmut_* (sign and function mutants)."""
+    (x = +g sin i). Kills x_gravity_components__mutmut_* (sign and function mutants).
+    """
     g = 9.80665
     s, c = math.sin, math.cos
     gc = gravity_components
@@ -60,10 +68,13 @@ def _rodrigues(axis, angle):
 
 
 def test_quat_to_matrix_equals_rodrigues_also_unnormalized():
-    """q = (k sin(a/2), cos(a/2)) is the rotation by a about k; the matrix must equal
+    """Check that quat_to_matrix equals Rodrigues, also unnormalized.
+
+    q = (k sin(a/2), cos(a/2)) is the rotation by a about k; the matrix must equal
     Rodrigues' formula for it, and the same quaternion scaled by 3 or 0.2 (a message that is
     not exactly unit) must give the same matrix, since it is normalized first.
-    Kills x_quat_to_matrix__mutmut_12..15 (the norm n = sqrt(x² + y² + z² + w²) mutated)."""
+    Kills x_quat_to_matrix__mutmut_12..15 (the norm n = sqrt(x² + y² + z² + w²) mutated).
+    """
     for _ in range(10):
         k = RNG.normal(size=3)
         k /= np.linalg.norm(k)
@@ -80,11 +91,14 @@ def _frames():
 
 @pytest.mark.parametrize("frame", _frames(), ids=["ccw", "cw", "ccw-untilted", "cw-untilted"])
 def test_axial_vectors_transform_so_that_cross_products_are_kept(frame):
-    """Velocity of a point of a rotating body is ω × r in every frame; in the mirrored (cw)
+    """Check that axial vectors transform so that cross products are kept.
+
+    Velocity of a point of a rotating body is ω × r in every frame; in the mirrored (cw)
     computational frame the rate must therefore be the axial image −Mω, so that
     axial(ω) × polar(r) == polar(ω × r) for ccw and cw alike (an improper M flips cross
     products). Same for the (K, 3) row forms. Kills xǁHubFrameǁaxial__mutmut_3, 5-8 and
-    xǁHubFrameǁaxial_rows__mutmut_2-4."""
+    xǁHubFrameǁaxial_rows__mutmut_2-4.
+    """
     w, r = RNG.normal(size=(2, 3))
     assert np.allclose(np.cross(frame.axial(w), frame.polar(r)), frame.polar(np.cross(w, r)),
                        atol=EXACT * 10)
@@ -96,21 +110,27 @@ def test_axial_vectors_transform_so_that_cross_products_are_kept(frame):
 
 @pytest.mark.parametrize("frame", _frames(), ids=["ccw", "cw", "ccw-untilted", "cw-untilted"])
 def test_published_moment_is_r_cross_f_of_published_vectors(frame):
-    """A moment is r × F in any right-handed frame: for a force F at a point r, both in
+    """Check that the published moment is r × F of the published vectors.
+
+    A moment is r × F in any right-handed frame: for a force F at a point r, both in
     computational hub-body axes, moment_out(r × F) == force_out(r) × force_out(F) (the published
     hub frame is right-handed: x forward, y left, z up). Kills xǁHubFrameǁmoment_out__mutmut_2-4,
-    6, 8 and xǁHubFrameǁforce_out__mutmut_2, 4 (a sign or mirror lost in either)."""
+    6, 8 and xǁHubFrameǁforce_out__mutmut_2, 4 (a sign or mirror lost in either).
+    """
     r, f = RNG.normal(size=(2, 3))
     assert np.allclose(frame.moment_out(np.cross(r, f)),
                        np.cross(frame.force_out(r), frame.force_out(f)), atol=EXACT * 10)
 
 
 def test_published_frame_is_the_base_frame_at_zero_tilt():
-    """Hand values: with no shaft tilt the published hub frame (x fwd, y left, z up) is the base
+    """Check that the published frame is the base frame at zero tilt.
+
+    Hand values: with no shaft tilt the published hub frame (x fwd, y left, z up) is the base
     frame FLU itself, so a force or moment given in FLU and taken through the computational
     frame comes back unchanged, for either sense of rotation; and the ccw computational frame
     is FRD: force_out((1, 2, 3)) = (1, −2, −3). Kills the force_out/moment_out mirror mutants
-    and the HubFrame.__init__ mutants that drop FLU_TO_FRD or the mirror."""
+    and the HubFrame.__init__ mutants that drop FLU_TO_FRD or the mirror.
+    """
     v = np.array([1.0, 2.0, 3.0])
     for cw in (False, True):
         fr = HubFrame(0.0, 0.0, cw)
@@ -124,21 +144,27 @@ def test_published_frame_is_the_base_frame_at_zero_tilt():
 
 
 def test_lateral_cyclic_changes_sign_only_for_the_mirrored_rotor():
-    """In the mirror y -> −y the azimuth runs the other way, so the cos ψ coefficient A1s of
+    """Check that the lateral cyclic changes sign only for the mirrored rotor.
+
+    In the mirror y -> −y the azimuth runs the other way, so the cos ψ coefficient A1s of
     a disc tilt that is the same in the aircraft changes sign (docs/equations.md, frames
     docstring): a cw rotor computes with −A1s, a ccw rotor with A1s. Kills
-    xǁHubFrameǁlateral_cyclic__mutmut_1, 3."""
+    xǁHubFrameǁlateral_cyclic__mutmut_1, 3.
+    """
     assert HubFrame(0.1, 0.0, False).lateral_cyclic(0.03) == 0.03
     assert HubFrame(0.1, 0.0, True).lateral_cyclic(0.03) == -0.03
 
 
 def test_specific_force_moved_to_the_cg_by_rigid_body_kinematics():
-    """Hand computation: an IMU 1 m ahead of the c.g. of a body yawing at ω = 2 rad/s with
+    """Check that the specific force is moved to the c.g. by rigid-body kinematics.
+
+    Hand computation: an IMU 1 m ahead of the c.g. of a body yawing at ω = 2 rad/s with
     ω̇ = 3 rad/s² feels, besides the c.g.'s specific force, the centripetal ω² r = 4 m/s² toward
     the axis (−x) and the tangential ω̇ r = 3 m/s² along +y; moving it to the c.g. removes them:
     f_cg = f_imu − (−4, 3, 0). Off-axis r and a general ω checked against a = ω̇×r + ω×(ω×r)
     written out per component; rows (K, 3) the same; r = 0 returns f exactly.
-    Kills x_specific_force_at_cg__mutmut_3, 5-15."""
+    Kills x_specific_force_at_cg__mutmut_3, 5-15.
+    """
     f = np.array([0.5, -0.2, -9.8])
     got = specific_force_at_cg(f, np.array([0, 0, 2.0]), np.array([0, 0, 3.0]),
                                np.array([1.0, 0, 0]))
@@ -161,12 +187,15 @@ def test_specific_force_moved_to_the_cg_by_rigid_body_kinematics():
 # the parameter path: rotor_dynamics/config.py
 # ---------------------------------------------------------------------------------------------
 def test_config_dir_is_the_ament_share_directory_when_indexed(tmp_path, monkeypatch):
-    """In a ROS install the shipped configs are found through the ament resource index: a prefix
+    """Check that config_dir is the ament share directory when indexed.
+
+    In a ROS install the shipped configs are found through the ament resource index: a prefix
     with share/ament_index/resource_index/packages/rotor_dynamics and share/rotor_dynamics/config
     (the layout colcon installs, see test_colcon.py) on AMENT_PREFIX_PATH must be where
     config_dir() points, and a shipped name resolves there. Without the index it is the source
     tree's config/. Kills x_config_dir__mutmut_1-5 (the share path mutated; in a venv without the
-    index every one of them fell through to the source tree unnoticed)."""
+    index every one of them fell through to the source tree unnoticed).
+    """
     from rotor_dynamics.config import config_dir, resolve_config
 
     monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
@@ -186,12 +215,15 @@ def test_config_dir_is_the_ament_share_directory_when_indexed(tmp_path, monkeypa
 
 
 def test_parameter_file_sections_apply_by_node_name(tmp_path):
-    """ROS 2 parameter-file rules as rcl applies them (DESIGN §6a; test_config.py holds the full
+    """Check that parameter file sections apply by node name.
+
+    ROS 2 parameter-file rules as rcl applies them (DESIGN §6a; test_config.py holds the full
     key table against rclpy itself): in the root namespace `/**` applies, a section of another
     node or of another namespace (`/ns/rotor_dynamics`) does not; later sections override
     earlier ones; in namespace `ns` its own section applies too; a file with no applying
     section, a section without ros__parameters, or a non-mapping file is refused with the file
-    named. Kills the key-matching and error-path mutants of read_parameter_file."""
+    named. Kills the key-matching and error-path mutants of read_parameter_file.
+    """
     from rotor_dynamics.config import read_parameter_file
     from rotor_dynamics.core.schema import ParameterError
 
@@ -224,9 +256,12 @@ def test_parameter_file_sections_apply_by_node_name(tmp_path):
 
 
 def test_load_parameters_layers_defaults_files_and_overrides(tmp_path):
-    """Defaults, then each file in order, then the overrides (the node's and the evaluator's
+    """Check that load_parameters layers defaults, files and overrides.
+
+    Defaults, then each file in order, then the overrides (the node's and the evaluator's
     documented precedence): a value set in two files takes the later one, an override beats
-    both, an unset parameter keeps its schema default, and the result is validated."""
+    both, an unset parameter keeps its schema default, and the result is validated.
+    """
     from rotor_dynamics.config import load_parameters
     from rotor_dynamics.core.schema import BY_NAME, ParameterError
 
@@ -255,10 +290,13 @@ def _refused(values, *fragments):
 
 
 def test_schema_range_bounds_open_and_closed():
-    """The README's `allowed` column: radius > 0 (open), hinge_offset >= 0 (closed),
+    """Check the schema range bounds, open and closed.
+
+    The README's `allowed` column: radius > 0 (open), hinge_offset >= 0 (closed),
     tip_loss_factor in (0, 1], num_blades in [1, 12], publish_rate in (0, 1000]. Each bound
     itself and one ulp beyond it, accepted or refused as written; a refusal names the parameter
-    and the range. Kills Param.check's comparison and open/closed mutants."""
+    and the range. Kills Param.check's comparison and open/closed mutants.
+    """
     from rotor_dynamics.core.schema import validate
 
     up, down = (lambda x: math.nextafter(x, math.inf)), (lambda x: math.nextafter(x, -math.inf))
@@ -281,10 +319,13 @@ def test_schema_range_bounds_open_and_closed():
 
 
 def test_schema_types_are_coerced_or_refused():
-    """ROS parameter types: a double takes an int (as float) but not a bool or a string; an
+    """Check that schema types are coerced or refused.
+
+    ROS parameter types: a double takes an int (as float) but not a bool or a string; an
     integer takes an integral float but not 4.5 or a bool; a bool only true/false; a string
     only a str; a double array any iterable of numbers but not a string or a bool element; a
-    fixed length is enforced; choices are enforced. Kills _coerce's and Param.check's mutants."""
+    fixed length is enforced; choices are enforced. Kills _coerce's and Param.check's mutants.
+    """
     from rotor_dynamics.core.schema import validate
 
     p = validate({"radius": 9, "num_blades": 5.0, "drag_coefficients": (0, 0.0, 1),
@@ -309,10 +350,13 @@ def test_schema_types_are_coerced_or_refused():
 
 
 def test_schema_rules_between_parameters():
-    """check_consistency: the hinges lie inside the blade (e + Δe < R), the lifting surface
+    """Check the schema rules between parameters.
+
+    check_consistency: the hinges lie inside the blade (e + Δe < R), the lifting surface
     begins inside the tip-loss radius (r_c < B R), a table has equal lengths, at least two
     points and strictly increasing radii, a mass table is >= 0 and overlaps [e, R]. The limit
-    cases themselves are refused (strict inequalities) and just inside is accepted."""
+    cases themselves are refused (strict inequalities) and just inside is accepted.
+    """
     from rotor_dynamics.core.schema import validate
 
     base = {"radius": 8.0, "hinge_offset": 0.3, "hinge_separation": 0.2, "root_cutout": 1.0,
@@ -335,9 +379,12 @@ def test_schema_rules_between_parameters():
 
 
 def test_schema_validate_updates_a_base_without_touching_it():
-    """validate(values, base): the base (a running node's parameters) updated by the changed
+    """Check that validate updates a base without touching it.
+
+    validate(values, base): the base (a running node's parameters) updated by the changed
     values only, the base itself unchanged, and defaults() returns fresh lists each call (a
-    caller appending to one must not change the schema's default). Kills defaults__mutmut_1."""
+    caller appending to one must not change the schema's default). Kills defaults__mutmut_1.
+    """
     from rotor_dynamics.core.schema import BY_NAME, defaults, validate
 
     base = validate({"radius": 7.0})
@@ -352,11 +399,14 @@ def test_schema_validate_updates_a_base_without_touching_it():
 
 
 def test_schema_messages_name_the_rule_exactly():
-    """The refusal texts the node returns over the parameter service and the evaluator prints:
+    """Check that the schema messages name the rule exactly.
+
+    The refusal texts the node returns over the parameter service and the evaluator prints:
     checked whole, so the numbers in them are the ones the rule compares (e + Δe = 8 m,
     B R = 7.76 m), there is no stray blank where a unit is empty, and a string given for an
     array is reported as such, not by its first character. Kills Param.check__mutmut_33, 41
-    (rstrip -> lstrip), check_consistency__mutmut_11, 25, 56, _coerce__mutmut_31."""
+    (rstrip -> lstrip), check_consistency__mutmut_11, 25, 56, _coerce__mutmut_31.
+    """
     from rotor_dynamics.core.schema import ParameterError, validate
 
     def message(values):
@@ -381,9 +431,12 @@ def test_schema_messages_name_the_rule_exactly():
 
 
 def test_schema_mass_table_limits():
-    """A mass per length of exactly 0 or below 1 kg/m is allowed (">= 0": a bare spar or a
+    """Check the schema mass table limits.
+
+    A mass per length of exactly 0 or below 1 kg/m is allowed (">= 0": a bare spar or a
     gap), and a table may start inboard of the hinge as long as its last point is outboard
-    (three points, the second still inboard). Kills check_consistency__mutmut_51, 52, 64."""
+    (three points, the second still inboard). Kills check_consistency__mutmut_51, 52, 64.
+    """
     from rotor_dynamics.core.schema import validate
 
     base = {"radius": 8.0, "hinge_offset": 0.3}
@@ -392,10 +445,13 @@ def test_schema_mass_table_limits():
 
 
 def test_param_rules_for_bounds_the_shipped_table_does_not_use():
-    """Param's documented contract (min_open/max_open: the bound itself is refused) and its
+    """Check the Param rules for bounds the shipped table does not use.
+
+    Param's documented contract (min_open/max_open: the bound itself is refused) and its
     range text, for the forms SCHEMA has no parameter of today: an open maximum, a lone
     maximum (open or closed), and a lone open minimum. Kills range_text__mutmut_15, 17, 27, 30,
-    32, 43-47 and check__mutmut_39, which no shipped parameter can reach."""
+    32, 43-47 and check__mutmut_39, which no shipped parameter can reach.
+    """
     from rotor_dynamics.core.schema import Param, ParameterError
 
     both = Param("x", "double", 0.5, "m", "", min=0.0, max=1.0, max_open=True)
@@ -416,11 +472,14 @@ def test_param_rules_for_bounds_the_shipped_table_does_not_use():
 # the numpy reference path: rotor_dynamics/core/inflow.py
 # ---------------------------------------------------------------------------------------------
 def test_inflow_steady_states_are_glauert_and_the_pitt_peters_gradient():
-    """Momentum theory: in hover λ0 = √(C_T/2); in forward flight Glauert's
+    """Check that the steady inflow states are Glauert's and the Pitt-Peters gradient.
+
+    Momentum theory: in hover λ0 = √(C_T/2); in forward flight Glauert's
     λ0 = C_T/(2√(μ² + λ²)) and the Pitt-Peters gradient λc = (15π/32) tan(χ/2) λ0, λs = 0, with
     χ = atan(μ/λ). At those states the Pitt-Peters and uniform rates vanish (round-off: 1e-13 of
     Ω C_T/M), and steady_uniform returns that λ0 to 1e-15. Kills the gain_matrix, flow_parameters,
-    inflow_rates and steady_uniform mutants that change any steady value."""
+    inflow_rates and steady_uniform mutants that change any steady value.
+    """
     from rotor_dynamics.core.inflow import inflow_rates, steady_uniform
 
     omega, ct = 27.0, 0.0065
@@ -447,14 +506,17 @@ def test_inflow_steady_states_are_glauert_and_the_pitt_peters_gradient():
 
 
 def test_inflow_time_constants_are_the_apparent_masses_of_a_disc():
-    """The apparent mass of an impermeable disc is (8/3) ρ R³ and its apparent moment of inertia
+    """Check that the inflow time constants are the apparent masses of a disc.
+
+    The apparent mass of an impermeable disc is (8/3) ρ R³ and its apparent moment of inertia
     (16/45) ρ R⁵ (Tuckerman; Pitt & Peters 1981), i.e. 8/(3π) and 16/(45π) in the units of
     ρπR³ and ρπR⁵. Linearized about hover (λ0 = √(C_T/2), mass-flow parameter V = 2λ0 for λ0,
     V_m = 2λ0 for the harmonics) the decay rates are ∂λ̇0/∂λ0 = −Ω 4 λ0/(8/(3π)) (L11 = 1/2)
     and ∂λ̇s/∂λs = ∂λ̇c/∂λc = −Ω 2λ0 (1/2)/(16/(45π)) (L22 = L33 = 2), by central differences
     (step 1e-7: truncation O(h²) ~ 1e-14, well inside 1e-6 relative). The uniform model has
     the same λ0 rate. Kills the APPARENT_MASS and gain mutants (the issue's 1.5× apparent
-    mass included) and the V_T/V_m mutants of flow_parameters."""
+    mass included) and the V_T/V_m mutants of flow_parameters.
+    """
     from rotor_dynamics.core.inflow import inflow_rates
 
     omega, ct = 27.0, 0.0065
@@ -474,10 +536,13 @@ def test_inflow_time_constants_are_the_apparent_masses_of_a_disc():
 
 
 def test_flow_parameters_by_hand():
-    """V_T = √(μ² + λ²), V_m = (μ² + λ(λ + λ0))/V_T, χ = atan(μ/λ) with λ = λ0 + λ_f, by hand
+    """Check the flow parameters by hand.
+
+    V_T = √(μ² + λ²), V_m = (μ² + λ(λ + λ0))/V_T, χ = atan(μ/λ) with λ = λ0 + λ_f, by hand
     at μ = 0.3, λ0 = 0.04, λ_f = 0.0 (λ = 0.04: V_T = √0.0916); χ = atan(μ/|λ|) for a flow
     up through the disc too, and the floor MIN_FLOW = 1e-4 for V_T and V_m at rest. Kills
-    flow_parameters' mutants."""
+    flow_parameters' mutants.
+    """
     from rotor_dynamics.core.inflow import MIN_FLOW, flow_parameters
 
     vt, vm, chi = flow_parameters(np.array([0.04, 0, 0]), 0.3, 0.0)
@@ -493,9 +558,12 @@ def test_flow_parameters_by_hand():
 
 
 def test_config_dir_of_a_plain_pip_install(tmp_path, monkeypatch):
-    """Without an ament index and without a source tree next to the package (a wheel installed
+    """Check config_dir of a plain pip install.
+
+    Without an ament index and without a source tree next to the package (a wheel installed
     by pip), the configs are where setup.py's data_files put them: <prefix>/share/rotor_dynamics/
-    config. Kills x_config_dir__mutmut_14-23 (that path mutated)."""
+    config. Kills x_config_dir__mutmut_14-23 (that path mutated).
+    """
     import sys
 
     import rotor_dynamics.config as cfg
@@ -506,9 +574,12 @@ def test_config_dir_of_a_plain_pip_install(tmp_path, monkeypatch):
 
 
 def test_parameter_file_errors_quote_the_yaml_reason_and_node_names_pass_through(tmp_path):
-    """A YAML syntax error is reported with the parser's own first line (what yaml.safe_load
+    """Check that parameter file errors quote the YAML reason and node names pass through.
+
+    A YAML syntax error is reported with the parser's own first line (what yaml.safe_load
     raises for the same text), and load_parameters reads each file's section for the node name
-    it is given. Kills read_parameter_file__mutmut_7, 8 and load_parameters__mutmut_6."""
+    it is given. Kills read_parameter_file__mutmut_7, 8 and load_parameters__mutmut_6.
+    """
     import yaml
 
     from rotor_dynamics.config import load_parameters, read_parameter_file
@@ -528,13 +599,16 @@ def test_parameter_file_errors_quote_the_yaml_reason_and_node_names_pass_through
 
 
 def test_steady_uniform_is_a_newton_iteration_from_the_hover_value():
-    """Newton's method converges quadratically near a simple root: the relative error e_k after
+    """Check that steady uniform inflow is a Newton iteration from the hover value.
+
+    Newton's method converges quadratically near a simple root: the relative error e_k after
     k steps obeys e_{k+1} <= K e_k² (here K < 2, from |f''/2f'| λ0 of f = 2λ0√(μ² + λ²) − C_T),
     so from the hover momentum start √(C_T/2) (4.3 times the answer at μ = 0.3, within 10 %
     elsewhere here) 5 steps reach round-off (2e-15). Zero thrust is zero induced flow from the
     first step. A wrong derivative converges only linearly and a wrong start needs more steps.
     Kills steady_uniform__mutmut_6, 8, 9, 25, 26, 29 (start and derivative mutants, which still
-    converge to the same root in 100 steps)."""
+    converge to the same root in 100 steps).
+    """
     from rotor_dynamics.core.inflow import steady_uniform
 
     ct = 0.0065
@@ -553,12 +627,15 @@ def test_steady_uniform_is_a_newton_iteration_from_the_hover_value():
 # the numpy reference path: rotor_dynamics/core/airfoil.py
 # ---------------------------------------------------------------------------------------------
 def test_builtin_airfoil_regimes_by_hand():
-    """The documented model, by hand (a = 5.73, d = (0.008, 0.01, 0.4)): attached flow
+    """Check the built-in airfoil regimes by hand.
+
+    The documented model, by hand (a = 5.73, d = (0.008, 0.01, 0.4)): attached flow
     |α| <= 12°: c_l = a α, c_d = d0 + d1 α + d2 α²; reverse flow within 8° of ±180° with
     ᾱ = α ∓ π: c_l = (a/2) ᾱ, c_d = d0 − d1 ᾱ + d2 ᾱ²; flat plate beyond both blends
     (here 45° and 90°): c_l = sin 2α, c_d = d0 + 2 sin²α; half way through a blend (14°,
     t = 1/2, S(1/2) = 1/2) the mean of the two. Angles are wrapped: α + 2π is α. Kills the
-    BuiltinAirfoil.coefficients, _attached_weight and wrap mutants that change a regime."""
+    BuiltinAirfoil.coefficients, _attached_weight and wrap mutants that change a regime.
+    """
     from rotor_dynamics.core.airfoil import BuiltinAirfoil, wrap
 
     a, d0, d1, d2 = 5.73, 0.008, 0.01, 0.4
@@ -592,12 +669,15 @@ def _table(tmp_path, text, name="t.csv"):
 
 
 def test_table_airfoil_interpolates_bilinearly_and_clamps_mach(tmp_path):
-    """A table with c_l = α_deg/100 + M, c_d = 0.01 + α_deg²/1e4 at M = 0.2 and 0.6 on a 10°
+    """Check that TableAirfoil interpolates bilinearly and clamps Mach.
+
+    A table with c_l = α_deg/100 + M, c_d = 0.01 + α_deg²/1e4 at M = 0.2 and 0.6 on a 10°
     grid over ±180°: bilinear interpolation is exact for c_l (linear in both) and, for c_d, is
     the chord between the grid points (at 5°: 0.01 + (0 + 100)/2/1e4). Mach outside the table
     is clamped to its ends; without Mach the first Mach is used; a header may say `m` and carry
     extra columns; comment lines, indented or not, are skipped. Kills the TableAirfoil mutants
-    of parsing (__init____mutmut_10: an indented comment), sorting and interpolation."""
+    of parsing (__init____mutmut_10: an indented comment), sorting and interpolation.
+    """
     from rotor_dynamics.core.airfoil import TableAirfoil
 
     rows = ["# comment", "  # an indented comment", "Alpha_deg, M, CL, CD, cm"]
@@ -634,10 +714,13 @@ def test_table_airfoil_interpolates_bilinearly_and_clamps_mach(tmp_path):
      "every Mach number needs the same alpha grid"),
 ])
 def test_table_airfoil_refuses_bad_tables_with_the_reason(tmp_path, text, fragment):
-    """Every refusal of a bad table names the file and the reason (the node and the evaluator
+    """Check that TableAirfoil refuses bad tables with the reason.
+
+    Every refusal of a bad table names the file and the reason (the node and the evaluator
     show it as is): the header it got, the α range it got (a grid must reach ±180° to within
     1e-9 rad, so −150° or 150° is refused), and a repeated α row at one Mach number. Kills the
-    TableAirfoil.__init__ error-path mutants (36, 82, 106, 111, 114 among them)."""
+    TableAirfoil.__init__ error-path mutants (36, 82, 106, 111, 114 among them).
+    """
     from rotor_dynamics.core.airfoil import TableAirfoil
 
     f = _table(tmp_path, text)
@@ -648,9 +731,12 @@ def test_table_airfoil_refuses_bad_tables_with_the_reason(tmp_path, text, fragme
 
 
 def test_airfoil_table_paths(tmp_path):
-    """A table given by a path is read from it; a bare name is the shipped table under
+    """Check the airfoil table paths.
+
+    A table given by a path is read from it; a bare name is the shipped table under
     rotor_dynamics/data; an unreadable file is refused with the OS reason. Kills
-    resolve_data_path's and make_airfoil's mutants."""
+    resolve_data_path's and make_airfoil's mutants.
+    """
     from rotor_dynamics.core.airfoil import BuiltinAirfoil, TableAirfoil, make_airfoil, \
         resolve_data_path
 
@@ -671,13 +757,16 @@ def test_airfoil_table_paths(tmp_path):
 
 
 def test_table_airfoil_with_three_mach_numbers(tmp_path):
-    """With three Mach numbers (0.2, 0.5, 0.8, header `Mach`) and c_l = α_deg/100 + M² (not
+    """Check TableAirfoil with three Mach numbers.
+
+    With three Mach numbers (0.2, 0.5, 0.8, header `Mach`) and c_l = α_deg/100 + M² (not
     linear in M, so the Mach interval matters), bilinear interpolation gives the chord of M²
     between the two Mach numbers around M (by hand: 0.04 + (0.1/0.3) 0.21 = 0.11 at M = 0.3,
     0.25 + 0.5 · 0.39 = 0.445 at 0.65) and is exact in α (linear); 0.1 and 0.95 are clamped to
     0.2 and 0.8. With two Mach numbers the interval index can only be 0, so these mutants need
     three. Kills TableAirfoil.coefficients__mutmut_54, 59, 60, 62, 64 and
-    __init____mutmut_43, 44 (the `mach` header)."""
+    __init____mutmut_43, 44 (the `mach` header).
+    """
     from rotor_dynamics.core.airfoil import TableAirfoil
 
     rows = ["alpha_deg,Mach,cl,cd"]

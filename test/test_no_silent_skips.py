@@ -51,14 +51,20 @@ def run_pytest(hidden, *args, allow=False, cwd=ROOT):
 
 
 def test_every_required_dependency_has_a_check_below():
-    """The parametrization below covers required_deps.REQUIRED exactly (a new entry needs a
-    way to hide it here, or its check is unproven)."""
+    """Check that every required dependency has a check below.
+
+    The parametrization below covers required_deps.REQUIRED exactly (a new entry needs a
+    way to hide it here, or its check is unproven).
+    """
     assert set(HIDE) == set(required_deps.REQUIRED)
 
 
 def test_nothing_hidden_collects():
-    """Positive control: the same command with nothing hidden exits 0, so the failures below
-    come from the hidden module and not from the command."""
+    """Check that nothing hidden collects.
+
+    Positive control: the same command with nothing hidden exits 0, so the failures below
+    come from the hidden module and not from the command.
+    """
     res = run_pytest([], "--collect-only", "test/test_readme.py")
     assert res.returncode == 0, res.stdout + res.stderr
     assert "2 tests of the product, 0 tests of the oracles and test helpers" in res.stdout
@@ -66,8 +72,11 @@ def test_nothing_hidden_collects():
 
 @pytest.mark.parametrize("name", sorted(HIDE))
 def test_missing_required_dependency_stops_the_session(name):
-    """Hiding one required module: exit status 4 (usage error, nothing collected) and a message
-    naming the dependency, the required list and the escape hatch."""
+    """Check that a missing required dependency stops the session.
+
+    Hiding one required module: exit status 4 (usage error, nothing collected) and a message
+    naming the dependency, the required list and the escape hatch.
+    """
     # colcon-core and hypothesis also register a pytest plugin: uninstalled, that entry point is
     # gone too (and plain asserts keep pytest from marking the hidden package for rewriting)
     plugin = ["--assert=plain", "-p", f"no:{PLUGINS[name]}"] if name in PLUGINS else []
@@ -79,9 +88,12 @@ def test_missing_required_dependency_stops_the_session(name):
 
 
 def test_hatch_turns_missing_kernel_and_jsbsim_into_listed_skips():
-    """Under ROTOR_DYNAMICS_ALLOW_SKIPS=1 with numba and jsbsim hidden, the kernel tests and the
+    """Check that the hatch turns a missing kernel and JSBSim into listed skips.
+
+    Under ROTOR_DYNAMICS_ALLOW_SKIPS=1 with numba and jsbsim hidden, the kernel tests and the
     JSBSim module are skipped, not run on the plain-Python fallback, and -rs lists each skip
-    with its reason; the run then passes (status 0), which is what the hatch is for."""
+    with its reason; the run then passes (status 0), which is what the hatch is for.
+    """
     res = run_pytest(["numba", "jsbsim"], "test/test_kernel.py", "test/test_jsbsim_compare.py",
                      allow=True)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -93,9 +105,12 @@ def test_hatch_turns_missing_kernel_and_jsbsim_into_listed_skips():
 
 @pytest.mark.parametrize("allow", [False, True])
 def test_any_skip_fails_the_run_without_the_hatch(tmp_path, allow):
-    """A test that skips for any reason (here an explicit pytest.skip, as an unguarded
+    """Check that any skip fails the run without the hatch.
+
+    A test that skips for any reason (here an explicit pytest.skip, as an unguarded
     importorskip would) makes the run fail with status 1 unless the hatch is set, and the
-    summary says why."""
+    summary says why.
+    """
     (tmp_path / "test_one_skip.py").write_text(
         "import pytest\n\n\ndef test_skips():\n    pytest.skip('some reason')\n\n\n"
         "def test_passes():\n    assert True\n")

@@ -1,5 +1,7 @@
-"""The node's robot description (DESIGN §10): with `publish_robot_description` the URDF is on
-`robot_description`, latched for late joiners, and follows run-time parameter changes.
+"""The node's robot description (DESIGN §10).
+
+With `publish_robot_description` the URDF is on `robot_description`, latched for late joiners, and
+follows run-time parameter changes.
 
 Truth: the URDF's own forward kinematics (yourdfpy) at zero joint angles puts blade 1's tip at
 the hub position plus the radius aft along the shaft-normal plane, for the parameters the node
@@ -43,14 +45,17 @@ def test_description_is_latched_and_follows_parameters(ros):
     node = RotorDynamicsNode(context=ros.context, namespace=ns,
                              cli_args=["--ros-args", "--params-file", str(UH60)],
                              parameter_overrides=[Parameter("num_elements", value=4),
-                                                  Parameter("publish_robot_description", value=True),
+                                                  Parameter("publish_robot_description",
+                                                            value=True),
                                                   Parameter("shaft_tilt_forward", value=0.0),
-                                                  Parameter("hub_position", value=[0.5, 0.0, 2.0])])
+                                                  Parameter("hub_position",
+                                                            value=[0.5, 0.0, 2.0])])
     ros.add(node)
     ros.spin_for(0.5)                           # published before anyone listens
     got = []
     listener = ros.node("desc_listener", namespace=ns)
-    listener.create_subscription(String, "robot_description", lambda m: got.append(m.data), LATCHED)
+    listener.create_subscription(String, "robot_description", lambda m: got.append(m.data),
+                                 LATCHED)
     assert ros.spin_until(lambda: got, 5.0), "a late subscriber did not get the latched URDF"
     radius = node.pipeline.params["radius"]
     # ψ = 0: blade 1 aft (−x) at the radius, on the hub plane (shaft vertical, zero angles)

@@ -1,5 +1,8 @@
-"""Live equals offline: the node on `use_sim_time` with a `/clock`, fed a recorded maneuver, gives
-the numbers of a Pipeline fed the same samples and advanced on the same grid (to 1e-9)."""
+"""Live equals offline, to 1e-9.
+
+The node on `use_sim_time` with a `/clock`, fed a recorded maneuver, gives the numbers of a
+Pipeline fed the same samples and advanced on the same grid.
+"""
 from __future__ import annotations
 
 import math
@@ -13,8 +16,8 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from node_support import (G, UH60, Collector, Ros, accel_msg, clock_msg, controls_msg, feed_pipeline,
-                          imu_msg, odom_msg, wrench_vector)
+from node_support import (G, UH60, Collector, Ros, accel_msg, clock_msg, controls_msg,
+                          feed_pipeline, imu_msg, odom_msg, wrench_vector)
 from rotor_dynamics.config import load_parameters
 from rotor_dynamics.node import RotorDynamicsNode
 from rotor_dynamics.pipeline import NS, Pipeline, grid_index, grid_time
@@ -34,9 +37,11 @@ def quat_from_euler(roll, pitch, yaw):
 
 
 def recording():
-    """(stamp ns, kind, message) of a 3 s maneuver: collective ramp, cyclic, pitch/roll rates,
-    accelerating forward flight, a small rotor-speed droop; odometry/IMU/accel at 100 Hz with
-    slightly different phases, controls at 50 Hz."""
+    """Return (stamp ns, kind, message) of a 3 s maneuver.
+
+    Collective ramp, cyclic, pitch/roll rates, accelerating forward flight, a small rotor-speed
+    droop; odometry/IMU/accel at 100 Hz with slightly different phases, controls at 50 Hz.
+    """
     out = []
     n = int(DURATION * 100)
     for i in range(n):
@@ -48,11 +53,13 @@ def recording():
         out.append((t, "odom", odom_msg(t, quat_from_euler(roll, pitch, 0.05 * s * s / 2),
                                         (u, 0.3 * math.sin(s), -0.5 * s), (p, q, r))))
         ti = t + 3_000_000   # the IMU samples 3 ms after the odometry
-        out.append((ti, "imu", imu_msg(ti, (p, q, r), (4.0 + 0.5 * math.sin(3 * s), 0.3 * math.cos(2 * s),
-                                                       G + 1.5 * math.sin(1.7 * s)))))
+        out.append((ti, "imu", imu_msg(ti, (p, q, r),
+                                       (4.0 + 0.5 * math.sin(3 * s), 0.3 * math.cos(2 * s),
+                                        G + 1.5 * math.sin(1.7 * s)))))
         ta = t + 7_000_000
-        out.append((ta, "accel", accel_msg(ta, (4.0, 0.0, 0.1), (0.15 * 2.1 * math.cos(2.1 * s),
-                                                                 0.2 * 1.3 * math.cos(1.3 * s), 0.05))))
+        out.append((ta, "accel", accel_msg(ta, (4.0, 0.0, 0.1),
+                                           (0.15 * 2.1 * math.cos(2.1 * s),
+                                            0.2 * 1.3 * math.cos(1.3 * s), 0.05))))
         if i % 2 == 0:
             tc = t + 1_000_000
             out.append((tc, "controls", controls_msg(
@@ -72,7 +79,8 @@ def ros():
 def test_live_equals_offline(ros):
     overrides = [Parameter("use_sim_time", value=True), Parameter("publish_rate", value=RATE),
                  Parameter("imu_position", value=[1.0, 0.2, -0.3])]
-    node = RotorDynamicsNode(context=ros.context, cli_args=["--ros-args", "--params-file", str(UH60)],
+    node = RotorDynamicsNode(context=ros.context,
+                             cli_args=["--ros-args", "--params-file", str(UH60)],
                              parameter_overrides=overrides)
     ros.add(node)
     driver = ros.node("live_offline_driver")
@@ -108,7 +116,8 @@ def test_live_equals_offline(ros):
             pubs[kind].publish(msg)
             received[kind] = received.get(kind, 0) + 1
             feed_pipeline(offline, kind, msg)
-        assert ros.spin_until(lambda: all(node._received[kd] >= n for kd, n in received.items()), 5.0), \
+        assert ros.spin_until(lambda: all(node._received[kd] >= n for kd, n in received.items()),
+                              5.0), \
             "the node did not receive the inputs"
         clock.publish(clock_msg(t_k))
         assert ros.spin_until(lambda: any(stamp_of(m) == t_k for _, m in col.wrenches[-3:])
@@ -119,9 +128,11 @@ def test_live_equals_offline(ros):
     for _, m in col.wrenches:
         live.setdefault(stamp_of(m), {})["wrench"] = wrench_vector(m)
     for _, m in col.states:
-        live.setdefault(stamp_of(m), {})["states"] = (list(m.name), np.array(m.position), np.array(m.velocity))
+        live.setdefault(stamp_of(m), {})["states"] = (list(m.name), np.array(m.position),
+                                                      np.array(m.velocity))
     stamps = sorted(live)
-    assert stamps == sorted(off), "the node must publish exactly the grid instants the clock passed"
+    assert stamps == sorted(off), \
+        "the node must publish exactly the grid instants the clock passed"
     assert len(stamps) >= DURATION * RATE - 2
     worst = 0.0
     for t in stamps:
@@ -137,7 +148,8 @@ def test_live_equals_offline(ros):
     # the maneuver really moved the rotor: loads vary, blades flap and lag
     fz = np.array([live[t]["wrench"][2] for t in stamps])
     assert fz.max() - fz.min() > 1000.0
-    assert node.pipeline.health.dropped == {"odom": 0, "imu": 0, "controls": 0, "accel": 0, "wind": 0}
+    assert node.pipeline.health.dropped == {"odom": 0, "imu": 0, "controls": 0, "accel": 0,
+                                            "wind": 0}
     print(f"live vs offline: {len(stamps)} outputs, worst relative difference {worst:.3g}")
 
 

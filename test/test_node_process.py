@@ -1,5 +1,8 @@
-"""The node as a separate process, started exactly as a user would (the console script with
-`--ros-args --params-file config/uh60.yaml`), talked to only over topics and parameter services."""
+"""The node as a separate process, started exactly as a user would.
+
+The console script with `--ros-args --params-file config/uh60.yaml`, talked to only over topics and
+parameter services.
+"""
 from __future__ import annotations
 
 import math
@@ -75,7 +78,8 @@ def live():
     node.create_timer(0.01, publish_hover)
 
     def set_params(**values):
-        req = SetParameters.Request(parameters=[ParameterMsg(name=k, value=pvalue(v)) for k, v in values.items()])
+        req = SetParameters.Request(parameters=[ParameterMsg(name=k, value=pvalue(v))
+                                                for k, v in values.items()])
         return ros.call(set_cli, req).results
 
     def get_params(*names):
@@ -89,7 +93,8 @@ def live():
         ros.close()
         pytest.fail(f"no output from the node process within 30 s:\n{out}")
     live = type("Live", (), dict(ns=ns, proc=proc, ros=ros, node=node, col=col,
-                                 set_params=staticmethod(set_params), get_params=staticmethod(get_params)))
+                                 set_params=staticmethod(set_params),
+                                 get_params=staticmethod(get_params)))
     yield live
     rc = proc.stop()
     ros.close()

@@ -1,6 +1,7 @@
-"""QoS of the node's endpoints: controls reach it from best-effort and reliable publishers by
-default, and `qos_overrides.<topic>.<endpoint>.<policy>` parameters take effect (rclpy's
-QoSOverridingOptions).
+"""QoS of the node's endpoints.
+
+Controls reach it from best-effort and reliable publishers by default, and
+`qos_overrides.<topic>.<endpoint>.<policy>` parameters take effect (rclpy's QoSOverridingOptions).
 
 Truth: the DDS matching rule (a RELIABLE subscription does not match a BEST_EFFORT publisher; a
 BEST_EFFORT one matches both), observed through the messages the node counts as received and the
@@ -53,15 +54,20 @@ def test_controls_reach_the_node_from_best_effort_and_reliable_publishers(ros):
     ns = unique_ns("qos")
     node = _node(ros, ns)
     driver = ros.node("qos_driver", namespace=ns)
-    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", BEST_EFFORT), ns) == 3
-    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", RELIABLE), ns) == 3
+    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", BEST_EFFORT),
+                      ns) == 3
+    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", RELIABLE),
+                      ns) == 3
 
 
 def test_qos_override_parameters_take_effect(ros, tmp_path):
-    """With the controls subscription overridden to reliable (from a parameter file, in the
+    """Check that the QoS override parameters take effect.
+
+    With the controls subscription overridden to reliable (from a parameter file, in the
     nested form the README shows), a best-effort publisher no longer matches (nothing arrives)
     and the graph shows the reliable subscription; the hub_wrench publisher overridden to
-    transient local reports that durability."""
+    transient local reports that durability.
+    """
     ns = unique_ns("qos_ovr")
     qos = tmp_path / "qos.yaml"
     qos.write_text(f"""/**/rotor_dynamics:
@@ -86,4 +92,5 @@ def test_qos_override_parameters_take_effect(ros, tmp_path):
     ros.spin_for(1.0)
     assert best_effort.get_subscription_count() == 0
     assert _delivered(ros, node, best_effort, ns) == 0
-    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", RELIABLE), ns) == 3
+    assert _delivered(ros, node, driver.create_publisher(JointState, "controls", RELIABLE),
+                      ns) == 3

@@ -1,7 +1,10 @@
-"""Bad input never stops the node: NaN/Inf in every input type, inputs stopping, the clock jumping
-backwards (a bag restarting) and forwards by minutes, wrong joint names, an exploding state.
-Plus the frame conventions end to end through the pipeline the node uses: a clockwise rotor in
-mirrored flight, an IMU away from the c.g., specific force with and without gravity."""
+"""Bad input never stops the node.
+
+NaN/Inf in every input type, inputs stopping, the clock jumping backwards (a bag restarting) and
+forwards by minutes, wrong joint names, an exploding state. Plus the frame conventions end to end
+through the pipeline the node uses: a clockwise rotor in mirrored flight, an IMU away from the
+c.g., specific force with and without gravity.
+"""
 from __future__ import annotations
 
 import math
@@ -48,13 +51,15 @@ class Rig:
             "controls": d.create_publisher(JointState, "controls", 10),
         }
         self.clock = d.create_publisher(Clock, "/clock", 10)
-        assert ros.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in self.pubs.values())
+        assert ros.spin_until(lambda: all(p.get_subscription_count() >= 1
+                                          for p in self.pubs.values())
                               and self.clock.get_subscription_count() >= 1, 10.0)
 
     def send(self, kind: str, msg) -> None:
         n = self.node._received[kind] + 1
         self.pubs[kind].publish(msg)
-        assert self.ros.spin_until(lambda: self.node._received[kind] >= n, 5.0), f"{kind} not received"
+        assert self.ros.spin_until(lambda: self.node._received[kind] >= n,
+                                   5.0), f"{kind} not received"
 
     def hover_inputs(self, t_ns: int, **kw) -> None:
         self.send("odom", odom_msg(t_ns, w=kw.get("w", (0.0, 0.0, 0.0))))
@@ -65,7 +70,8 @@ class Rig:
         """Set the clock to t_ns and wait for the output of the grid instant at or before it."""
         t_k = grid_time(grid_index(t_ns, RATE), RATE)
         self.clock.publish(clock_msg(t_ns))
-        ok = self.ros.spin_until(lambda: any(stamp_of(m) == t_k for _, m in self.col.wrenches[-5:]), 5.0)
+        ok = self.ros.spin_until(lambda: any(stamp_of(m) == t_k
+                                             for _, m in self.col.wrenches[-5:]), 5.0)
         assert ok, f"no output stamped {t_k} after the clock reached {t_ns}"
         return next(m for _, m in reversed(self.col.wrenches) if stamp_of(m) == t_k)
 
@@ -109,12 +115,14 @@ def test_nan_and_inf_in_every_input_type_are_dropped(rig):
     rig.fly(T0, 0.4)
     t = T0 + 400_000_000
     bad = {
-        "odom": [odom_msg(t, q=(0.0, 0.0, NAN, 1.0)), odom_msg(t, v=(INF, 0.0, 0.0)), odom_msg(t, w=(0.0, NAN, 0.0)),
+        "odom": [odom_msg(t, q=(0.0, 0.0, NAN, 1.0)), odom_msg(t, v=(INF, 0.0, 0.0)),
+                 odom_msg(t, w=(0.0, NAN, 0.0)),
                  odom_msg(t, q=(0.0, 0.0, 0.0, 0.0))],
         "imu": [imu_msg(t, w=(NAN, 0.0, 0.0)), imu_msg(t, f=(0.0, -INF, G))],
         "accel": [accel_msg(t, a=(NAN, 0.0, 0.0)), accel_msg(t, wd=(0.0, 0.0, INF))],
         "controls": [controls_msg(t, collective=NAN), controls_msg(t, omega=INF),
-                     controls_msg(t, names=["collective", "rotor"], positions=[0.3], velocities=[])],
+                     controls_msg(t, names=["collective", "rotor"], positions=[0.3],
+                                  velocities=[])],
     }
     before = dict(rig.node.pipeline.health.dropped)
     for kind, msgs in bad.items():
@@ -136,7 +144,7 @@ def test_stale_inputs_warn_and_hold(rig):
     assert rig.status("input odom").level == DiagnosticStatus.OK
     assert rig.status("input controls").level == DiagnosticStatus.OK
     assert rig.status("input accel").level == DiagnosticStatus.OK   # optional, never published
-    held = rig.fly(T0 + 500_000_000, 1.5, inputs=False)              # inputs stop, the clock goes on
+    held = rig.fly(T0 + 500_000_000, 1.5, inputs=False)  # inputs stop, the clock goes on
     for name in ("odom", "imu", "controls"):
         st = rig.status("input " + name)
         assert st.level == DiagnosticStatus.WARN, (name, st.message)
@@ -202,13 +210,14 @@ def test_wrong_joint_names(rig):
 
 def test_exploding_state_resets_and_reports_error(rig):
     rig.fly(T0, 0.2)
-    ws = rig.fly(T0 + 200_000_000, 0.6, w=(0.0, 30.0, 0.0))   # a 30 rad/s pitch rate: no rigid blade survives
+    # a 30 rad/s pitch rate: no rigid blade survives
+    ws = rig.fly(T0 + 200_000_000, 0.6, w=(0.0, 30.0, 0.0))
     assert rig.node.pipeline.health.resets > 0
     st = rig.status("integration")
     assert st.level == DiagnosticStatus.ERROR
     assert "reset" in st.message
     assert finite_wrenches(ws)
-    ok = rig.fly(T0 + 800_000_000, 0.4)                          # back to sane inputs: keeps running
+    ok = rig.fly(T0 + 800_000_000, 0.4)  # back to sane inputs: keeps running
     assert finite_wrenches(ok) and ok[-1].wrench.force.z > 0.0
 
 
@@ -269,32 +278,42 @@ def quat(roll, pitch, yaw):
 
 
 def flight(s):
-    """A maneuvering flight at time s: attitude, body velocity, rates, specific force, controls."""
+    """Return a maneuvering flight at time s.
+
+    Attitude, body velocity, rates, specific force, controls.
+    """
     roll, pitch, yaw = 0.1 * math.sin(1.1 * s), 0.05 + 0.04 * math.sin(0.7 * s), 0.2 * s
     v = np.array([20.0 + 2 * s, 1.5 * math.sin(0.9 * s), -0.5])
     w = np.array([0.3 * math.cos(1.1 * s), 0.1 * math.cos(0.7 * s), 0.2 + 0.1 * math.sin(s)])
     wd = np.array([-0.33 * math.sin(1.1 * s), -0.07 * math.sin(0.7 * s), 0.1 * math.cos(s)])
-    f = np.array([1.0 + 0.3 * math.sin(2 * s), 0.5 * math.sin(1.3 * s), G + 1.0 * math.sin(1.6 * s)])
-    ctl = (0.3 + 0.02 * math.sin(s), 0.03 * math.sin(1.4 * s), -0.04, 27.0 + 0.2 * math.sin(0.5 * s))
+    f = np.array([1.0 + 0.3 * math.sin(2 * s), 0.5 * math.sin(1.3 * s),
+                  G + 1.0 * math.sin(1.6 * s)])
+    ctl = (0.3 + 0.02 * math.sin(s), 0.03 * math.sin(1.4 * s), -0.04,
+           27.0 + 0.2 * math.sin(0.5 * s))
     return quat(roll, pitch, yaw), v, w, wd, f, ctl
 
 
 def controls_tuple(ctl):
     th0, a1s, b1s, om = ctl
-    return (["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"], [th0, a1s, b1s, 0.0], [0.0, 0.0, 0.0, om])
+    return (["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"], [th0, a1s, b1s, 0.0],
+            [0.0, 0.0, 0.0, om])
 
 
 def test_clockwise_rotor_in_mirrored_flight_gives_mirrored_loads():
-    """Mirror the aircraft in its x-z plane: polar vectors y -> -y, axial vectors x, z -> -x, -z,
+    """Check that a clockwise rotor in mirrored flight gives mirrored loads.
+
+    Mirror the aircraft in its x-z plane: polar vectors y -> -y, axial vectors x, z -> -x, -z,
     attitude roll, yaw -> -roll, -yaw, lateral cyclic (aircraft meaning) -> -A1s, hub and IMU
     positions y -> -y, lateral shaft tilt -> -j. A cw rotor then flies exactly like the ccw one:
-    same flap, lag and pitch, hub force y and moment x, z reversed."""
+    same flap, lag and pitch, hub force y and moment x, z reversed.
+    """
     P = np.diag([1.0, -1.0, 1.0])
     A = -P                                  # axial vectors under the mirror
-    base = {"hub_position": [0.4, 0.3, 1.7], "imu_position": [0.5, 0.2, -0.1], "shaft_tilt_lateral": 0.03,
-            "inflow_model": "pitt_peters"}
-    mirrored = {"hub_position": [0.4, -0.3, 1.7], "imu_position": [0.5, -0.2, -0.1], "shaft_tilt_lateral": -0.03,
-                "inflow_model": "pitt_peters", "rotation_direction": "cw"}
+    base = {"hub_position": [0.4, 0.3, 1.7], "imu_position": [0.5, 0.2, -0.1],
+            "shaft_tilt_lateral": 0.03, "inflow_model": "pitt_peters"}
+    mirrored = {"hub_position": [0.4, -0.3, 1.7], "imu_position": [0.5, -0.2, -0.1],
+                "shaft_tilt_lateral": -0.03, "inflow_model": "pitt_peters",
+                "rotation_direction": "cw"}
     s1, s2 = [], []
     for i in range(151):
         t = i * NS // 100
@@ -302,7 +321,8 @@ def test_clockwise_rotor_in_mirrored_flight_gives_mirrored_loads():
         qm = np.array([-q[0], q[1], -q[2], q[3]])
         s1.append((t, (q, v, w), (w, f), controls_tuple(ctl), (np.zeros(3), wd)))
         th0, a1s, b1s, om = ctl
-        s2.append((t, (qm, P @ v, A @ w), (A @ w, P @ f), controls_tuple((th0, -a1s, b1s, om)), (np.zeros(3), A @ wd)))
+        s2.append((t, (qm, P @ v, A @ w), (A @ w, P @ f), controls_tuple((th0, -a1s, b1s, om)),
+                   (np.zeros(3), A @ wd)))
     o1 = run(base, s1, 1.5)
     o2 = run(mirrored, s2, 1.5)
     for a, b in zip(o1, o2):
@@ -318,14 +338,17 @@ def test_clockwise_rotor_in_mirrored_flight_gives_mirrored_loads():
 
 
 def test_imu_away_from_cg_is_moved_to_the_cg():
-    """An IMU at r reads f + ω̇×r + ω×(ω×r); with imu_position = r the blades move as with an IMU
-    at the c.g. (to interpolation accuracy), and clearly not so without the correction."""
+    """Check that an IMU away from the c.g. is moved to the c.g.
+
+    An IMU at r reads f + ω̇×r + ω×(ω×r); with imu_position = r the blades move as with an IMU
+    at the c.g. (to interpolation accuracy), and clearly not so without the correction.
+    """
     r = np.array([2.0, -0.8, 1.2])
     s_cg, s_off = [], []
     for i in range(301):
         t = i * NS // 200
         q, v, w, wd, f, ctl = flight(t / NS)
-        w, wd = 4 * w, 4 * wd                       # brisk rotation: a lever-arm effect worth testing
+        w, wd = 4 * w, 4 * wd  # brisk rotation: a lever-arm effect worth testing
         f_imu = f + np.cross(wd, r) + np.cross(w, np.cross(w, r))
         c = controls_tuple(ctl)
         s_cg.append((t, (q, v, w), (w, f), c, (np.zeros(3), wd)))
@@ -343,14 +366,18 @@ def test_imu_away_from_cg_is_moved_to_the_cg():
 
 
 def test_specific_force_with_and_without_gravity():
-    """REP-145: linear_acceleration is a − g (reads +g up at rest). An IMU that reports a
-    (imu_includes_gravity false) gives the same rotor once the node adds g from the attitude."""
+    """Check the specific force with and without gravity.
+
+    REP-145: linear_acceleration is a − g (reads +g up at rest). An IMU that reports a
+    (imu_includes_gravity false) gives the same rotor once the node adds g from the attitude.
+    """
     s_f, s_a = [], []
     for i in range(201):
         t = i * NS // 100
         q, v, w, wd, f, ctl = flight(t / NS)
         x, y, z, qw = q / np.linalg.norm(q)
-        g_base = -G * np.array([2 * (x * z - y * qw), 2 * (y * z + x * qw), 1 - 2 * (x * x + y * y)])
+        g_base = -G * np.array([2 * (x * z - y * qw), 2 * (y * z + x * qw),
+                                1 - 2 * (x * x + y * y)])
         c = controls_tuple(ctl)
         s_f.append((t, (q, v, w), (w, f), c, (np.zeros(3), wd)))
         s_a.append((t, (q, v, w), (w, f + g_base), c, (np.zeros(3), wd)))

@@ -41,11 +41,14 @@ def rig():
 
 
 def test_one_bogus_stamp_is_refused_live(rig):
-    """Truth: an output at every grid instant (the node keeps publishing, no hang, no gap), all
+    """Check that one bogus stamp is refused live.
+
+    Truth: an output at every grid instant (the node keeps publishing, no hang, no gap), all
     finite, the hover thrust unchanged to 1 % across the bogus messages (continuous), both
     bogus messages counted on /diagnostics (dropped_bad_stamp of imu and odom, the total on
     integration), and no time jump: without the screen the epoch stamp would rewind the time
-    base (restart_time, inputs forgotten, time_jumps + 1)."""
+    base (restart_time, inputs forgotten, time_jumps + 1).
+    """
     before = rig.fly(T0, 0.6)
     jumps = rig.node.pipeline.health.time_jumps
     t = T0 + 600_000_000
@@ -70,9 +73,12 @@ def test_one_bogus_stamp_is_refused_live(rig):
 
 
 def test_stamp_screen_rule():
-    """The rule itself, by hand: refused only when far (> 2 s) from the topic's last accepted stamp
+    """Check the stamp screen rule.
+
+    The rule itself, by hand: refused only when far (> 2 s) from the topic's last accepted stamp
     and from the clock; a new time base is taken by the clock at once, or by the third of three
-    agreeing messages; the first message of a topic is accepted."""
+    agreeing messages; the first message of a topic is accepted.
+    """
     s = StampScreen()
     assert s.admit("imu", 10 * NS, 0)  # first: nothing to compare with
     assert s.admit("imu", 11 * NS, 0)  # near the previous stamp
@@ -90,10 +96,13 @@ def test_stamp_screen_rule():
 
 
 def test_ctrl_c_always_exits_cleanly(tmp_path):
-    """Eight starts of the node process (as a user runs it), each stopped with one to three
+    """Check that Ctrl-C always exits cleanly.
+
+    Eight starts of the node process (as a user runs it), each stopped with one to three
     SIGINTs at a random moment (seeded) after it published: exit code 0 and no traceback every
     time (the issue saw a take_message RuntimeError once in eight; a second SIGINT during the
-    clean-up used to raise KeyboardInterrupt out of destroy_node)."""
+    clean-up used to raise KeyboardInterrupt out of destroy_node).
+    """
     rng = random.Random(6)
     ros = Ros(domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     try:

@@ -53,8 +53,10 @@ def stamp_of(m) -> int:
 
 
 class Rig:
-    """The node on sim time with publishers of its inputs and the clock, and an offline replica
-    (a Pipeline fed the same numbers, advanced on the same grid)."""
+    """The node on sim time with publishers of its inputs and the clock, and an offline replica.
+
+    The replica is a Pipeline fed the same numbers, advanced on the same grid.
+    """
 
     def __init__(self, ros: Ros) -> None:
         self.ros = ros
@@ -118,8 +120,10 @@ class Rig:
                 pl.add_wind(t, (msg.vector.x, msg.vector.y, msg.vector.z), msg.header.frame_id)
 
     def step(self, t_ns: int, wind=None, frame="odom"):
-        """Inputs stamped t_ns (forward flight at 10 m/s, yawed), then the clock: returns (live,
-        replica, still-air replica) outputs of the instant."""
+        """Send inputs stamped t_ns (forward flight at 10 m/s, yawed), then the clock.
+
+        Return (live, replica, still-air replica) outputs of the instant.
+        """
         q = (0.0, 0.0, 0.3894183423086505, 0.9210609940028851)  # yaw 0.8 rad
         self.send("odom", odom_msg(t_ns, q=q, v=(10.0, 0.0, 0.0)))
         self.send("imu", imu_msg(t_ns))
@@ -150,10 +154,13 @@ def rig():
 
 
 def test_wind_message_changes_hub_wrench_as_the_pipeline_predicts(rig):
-    """A 12 m/s world-frame wind from the side, sent at 50 Hz with the inputs, then a body-frame
+    """Check that a wind message changes hub_wrench as the pipeline predicts.
+
+    A 12 m/s world-frame wind from the side, sent at 50 Hz with the inputs, then a body-frame
     one: every live hub_wrench equals the replica's (1e-9), and differs from the still-air
     replica's by newtons to kilonewtons (the wind acts). Diagnostics: `input wind` is OK
-    "not published" before, OK fresh with the message's frame and velocity while it comes."""
+    "not published" before, OK fresh with the message's frame and velocity while it comes.
+    """
     st = rig.status("input wind")
     assert st.level == DiagnosticStatus.OK and "not published" in st.message
     assert status_values(st)["frame"].startswith("world (wind_velocity)")
@@ -177,9 +184,12 @@ def test_wind_message_changes_hub_wrench_as_the_pipeline_predicts(rig):
 
 
 def test_stale_wind_is_held_and_reported(rig):
-    """After the wind stops (the other inputs go on), `input wind` turns WARN "stale" with its age
+    """Check that stale wind is held and reported.
+
+    After the wind stops (the other inputs go on), `input wind` turns WARN "stale" with its age
     (truth: the clock minus the last wind stamp) once that exceeds input_timeout, and the wind is
-    held: the live wrench still equals the replica's, which holds the last wind."""
+    held: the live wrench still equals the replica's, which holds the last wind.
+    """
     for i in range(10):
         rig.step(T0 + grid_time(i, RATE), (0.0, 15.0, 0.0))
     last_wind = T0 + grid_time(9, RATE)
@@ -197,10 +207,13 @@ def test_stale_wind_is_held_and_reported(rig):
 
 
 def test_wind_in_an_unknown_frame_is_refused_with_a_throttled_warning(rig, capfd):
-    """Three wind messages in frame 'map' (neither 'odom' nor 'base_link'): all refused, counted
+    """Check that wind in an unknown frame is refused with a throttled warning.
+
+    Three wind messages in frame 'map' (neither 'odom' nor 'base_link'): all refused, counted
     on /diagnostics (refused_frame 3, last_refused_frame map), the outputs equal the still-air
     replica's (the parameter's still air holds), and the warning is logged once within the
-    throttle period (rcutils' throttle, WARN_THROTTLE s of sim time here)."""
+    throttle period (rcutils' throttle, WARN_THROTTLE s of sim time here).
+    """
     rig.step(T0)
     capfd.readouterr()
     for i in range(1, 4):

@@ -1,5 +1,7 @@
-"""The core's aerodynamic generalized forces, pitch schedule and hub loads against the independent
-sympy oracle test/oracles/aero.py (geometry from the seed's position vectors 2, 14, 19, 44).
+"""The core's aerodynamic generalized forces, pitch schedule and hub loads against an oracle.
+
+The oracle is the independent sympy one of test/oracles/aero.py (geometry from the seed's position
+vectors 2, 14, 19, 44).
 
 What is compared, per blade, at random states of a 4-blade rotor with every input non-zero
 (aircraft velocity, acceleration, body rates and their derivatives, hub offset, gravity in a
@@ -43,7 +45,7 @@ REL = 1e-10
 
 
 def _gravity_eq42(g, theta_a, phi_a, i):
-    """g (A1, A2, A3) of eq. 42, written out here from the seed."""
+    """Return g (A1, A2, A3) of eq. 42, written out here from the seed."""
     ci, si, cp = math.cos(i), math.sin(i), math.cos(phi_a)
     ct, st = math.cos(theta_a), math.sin(theta_a)
     return g * np.array([si * cp * ct - ci * st, math.sin(phi_a) * ct, ci * cp * ct + si * st])

@@ -73,9 +73,12 @@ def test_hover_flap_frequency_coincident_hinges(seq):
 
 @pytest.mark.parametrize("seq", SEQS)
 def test_hover_flap_frequency_separated_hinges(seq):
-    """With Delta e > 0 the flap frequency is that of the rigid body outboard of the flap
+    """Check the hover flap frequency with separated hinges.
+
+    With Delta e > 0 the flap frequency is that of the rigid body outboard of the flap
     hinge: LFP -> offset e+de with (M, I); FPL/FLP -> offset e with the composite moments
-    of the outboard + inboard segments about the flap hinge."""
+    of the outboard + inboard segments about the flap hinge.
+    """
     p = dict(BASE_P)
     Om = 25.0
     h = 1e-6
@@ -95,7 +98,7 @@ def test_hover_flap_frequency_separated_hinges(seq):
 # 2. eq. (37): without lag motion all three sequences give the same flapping dynamics
 # --------------------------------------------------------------------------------------
 def eq37_beta_dd(e_b, Mb, Ib, s):
-    """Printed eq. (37) of the seed, with Q_beta = gravity of eq. (47)/(C3) at zeta = 0."""
+    """Evaluate the seed's printed eq. (37), Q_beta = gravity of eq. (47)/(C3) at zeta = 0."""
     b, psi, Om = s["beta"], s["psi"], s["Omega"]
     ax, ay, az = s["a"]
     P, Q, R = s["w"]
@@ -106,9 +109,9 @@ def eq37_beta_dd(e_b, Mb, Ib, s):
     rhs = (-Om ** 2 * (e_b * Mb * sb + 0.5 * Ib * math.sin(2 * b))
            - ((ax * cps - ay * sps) * sb - az * cb) * Mb
            + 2 * Om * (P * cps * cb - Q * sps * cb + R * sb) * (Mb * e_b + Ib * cb)
-           + ((Qd + P * R) * cps * sb + (Pd - Q * R) * sps * sb + (P ** 2 + Q ** 2) * cb) * (-Mb * lz + Ib * sb)
-           + ((Rd - P * Q) * cps * sb - (P ** 2 + R ** 2) * sps * sb + (Pd + Q * R) * cb)
-           * (Mb * (ly + e_b * sps) + Ib * sps * cb)
+           + ((Qd + P * R) * cps * sb + (Pd - Q * R) * sps * sb + (P ** 2 + Q ** 2) * cb)
+           * (-Mb * lz + Ib * sb) + ((Rd - P * Q) * cps * sb - (P ** 2 + R ** 2) * sps * sb
+                                     + (Pd + Q * R) * cb) * (Mb * (ly + e_b * sps) + Ib * sps * cb)
            + ((Q ** 2 + R ** 2) * cps * sb + (P * Q + Rd) * sps * sb - (Qd - P * R) * cb)
            * (Mb * (lx - e_b * cps) - Ib * cps * cb))
     QG = Mb * ((gx * cps - gy * sps) * sb - gz * cb)
@@ -136,7 +139,8 @@ def test_eq37_all_sequences_agree_without_lag(k):
     It = I + 2 * de * M + de ** 2 * m + p["I_de"]
     b_flp = beta_dd_lag_locked("FLP", p, s)
     b_fpl = beta_dd_lag_locked("FPL", p, s)
-    b_fpl_th = beta_dd_lag_locked("FPL", p, dict(s, theta=0.4, theta_d=-2.0, theta_dd_c=5.0, K1=0.9))
+    b_fpl_th = beta_dd_lag_locked("FPL", p,
+                                  dict(s, theta=0.4, theta_d=-2.0, theta_dd_c=5.0, K1=0.9))
     b_lfp_c = beta_dd_lag_locked("LFP", dict(p, de=0.0, M=Mt, I=It), s)
     ref_b = eq37_beta_dd(e, Mt, It, s)
     for val in (b_fpl, b_fpl_th, b_lfp_c, ref_b):

@@ -12,10 +12,11 @@ G = 9.80665
 
 
 def _feed(pl, t, k):
-    """A gentle manoeuvre: collective and cyclic steps, a roll rate, forward speed."""
+    """Feed a gentle manoeuvre: collective and cyclic steps, a roll rate, forward speed."""
     s = t / NS
     coll = 0.32 + 0.02 * math.sin(2 * s)
-    pl.add_odometry(t, (0.0, 0.0, 0.0, 1.0), (20.0 + s, 0.0, 0.0), (0.1 * math.sin(3 * s), 0.02, 0.0))
+    pl.add_odometry(t, (0.0, 0.0, 0.0, 1.0), (20.0 + s, 0.0, 0.0),
+                    (0.1 * math.sin(3 * s), 0.02, 0.0))
     pl.add_imu(t, (0.1 * math.sin(3 * s), 0.02, 0.0), (0.3, 0.0, G))
     if k % 4 == 0:
         pl.add_controls(t, NAMES, [coll, 0.01, 0.03 * s, 0.0], [0.0, 0.0, 0.0, 27.0])
@@ -23,8 +24,11 @@ def _feed(pl, t, k):
 
 @required_deps.skip_unless("numba kernel")   # block mode needs it; skips only under the hatch
 def test_advance_many_equals_advance_one_by_one():
-    """advance_many (inputs fed ahead, one compiled call) gives what advance gives when only the
-    samples stamped <= t have been fed: the same operations, so equal to round-off (1e-12)."""
+    """Check that advance_many equals advance one by one.
+
+    advance_many (inputs fed ahead, one compiled call) gives what advance gives when only the
+    samples stamped <= t have been fed: the same operations, so equal to round-off (1e-12).
+    """
     params = {"num_elements": 8, "inflow_model": "pitt_peters"}
     rate = 50.0
     a, b = Pipeline(params), Pipeline(params)
@@ -59,10 +63,13 @@ def test_advance_many_equals_advance_one_by_one():
 
 
 def test_fresh_pipeline_starts_at_equilibrium():
-    """Hover with constant inputs: starting at Rotor.equilibrium_state, coning and mean lag stay
+    """Check that a fresh pipeline starts at equilibrium.
+
+    Hover with constant inputs: starting at Rotor.equilibrium_state, coning and mean lag stay
     put from the first output on (a start from β = ζ = 0 rings the lightly damped lag mode for
     seconds: several degrees). Bound: 1e-4 rad, far below that ringing, above the 1P ripple of
-    the 3° shaft tilt in the default parameters' hub-body axes (gravity is not along the shaft)."""
+    the 3° shaft tilt in the default parameters' hub-body axes (gravity is not along the shaft).
+    """
     pl = Pipeline({"num_elements": 8, "lag_damper": 0.0})
     outs = []
     for k in range(0, 101):   # inputs at 100 Hz, fed causally, outputs at 50 Hz
@@ -95,10 +102,13 @@ def test_reset_goes_to_equilibrium_and_is_reported():
 
 
 def test_gravity_from_the_odometry_quaternion_is_the_seeds_eq_42():
-    """No IMU, no accel, the aircraft at rest: the pipeline's a − g comes from the odometry
+    """Check that gravity from the odometry quaternion is the seed's eq. 42.
+
+    No IMU, no accel, the aircraft at rest: the pipeline's a − g comes from the odometry
     attitude (REP-103 quaternion, FLU) and must equal −g(A1, A2, A3) of eqs. 41-42 for the same
     pitch θ_a (nose up) and roll φ_a (right wing down) with the shaft tilted i forward. Exact
-    rotations on both sides, so round-off (1e-12)."""
+    rotations on both sides, so round-off (1e-12).
+    """
     from rotor_dynamics.frames import gravity_components
 
     i = 0.05
@@ -114,18 +124,23 @@ def test_gravity_from_the_odometry_quaternion_is_the_seeds_eq_42():
     pl.add_odometry(0, q, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     row = pl.input_table(np.array([0]), 0)[0]
     a_minus_g = row[kernel.U_A:kernel.U_A + 3] - row[kernel.U_G:kernel.U_G + 3]
-    assert np.allclose(a_minus_g, -gravity_components(theta_a, phi_a, pl.params["gravity"], i), atol=1e-12)
+    assert np.allclose(a_minus_g, -gravity_components(theta_a, phi_a, pl.params["gravity"], i),
+                       atol=1e-12)
 
 
 def test_add_controls_many_equals_one_by_one():
-    """The evaluator's batched controls feeding leaves the pipeline exactly as add_controls one by
+    """Check that add_controls_many equals add_controls one by one.
+
+    The evaluator's batched controls feeding leaves the pipeline exactly as add_controls one by
     one does: the same held samples, control state, rate flags, refusals and unknown joints, with
-    NaNs, wrong lengths, messages without velocities or positions, unknown and repeated joints."""
+    NaNs, wrong lengths, messages without velocities or positions, unknown and repeated joints.
+    """
     rng = np.random.default_rng(3)
     other = ["collective", "rotor", "tail_rotor", "collective"]
     payloads, stamps = [], []
     for k in range(300):
-        pos, vel = list(rng.uniform(-0.3, 0.3, 4)), list(rng.uniform(-1, 1, 3)) + [27.0 + rng.uniform(-1, 1)]
+        pos, vel = (list(rng.uniform(-0.3, 0.3, 4)),
+                    list(rng.uniform(-1, 1, 3)) + [27.0 + rng.uniform(-1, 1)])
         kind = (k // 7) % 6
         names = other if kind == 4 else NAMES
         if kind == 1:
@@ -144,19 +159,24 @@ def test_add_controls_many_equals_one_by_one():
     refused_a = sum(not a.add("controls", t, p)[0] for t, p in zip(stamps, payloads))
     refused_b = b.add_controls_many(np.array(stamps), payloads)
     assert refused_a == refused_b > 0
-    for sa, sb in ((a.controls, b.controls), (a._rate_flags, b._rate_flags), (a.rotor_speed, b.rotor_speed)):
+    for sa, sb in ((a.controls, b.controls), (a._rate_flags, b._rate_flags),
+                   (a.rotor_speed, b.rotor_speed)):
         assert sa.stamps == sb.stamps and len(sa.stamps) > 0
         assert np.array_equal(np.array(sa.values), np.array(sb.values))
     assert np.array_equal(a._control_state, b._control_state)
     assert np.array_equal(a._control_has_rate, b._control_has_rate)
-    assert a.health.dropped == b.health.dropped and a.health.unknown_joints == b.health.unknown_joints == {"tail_rotor"}
+    assert (a.health.dropped == b.health.dropped
+            and a.health.unknown_joints == b.health.unknown_joints == {"tail_rotor"})
 
 
 def test_signal_sample_rows_equals_sample_per_row():
-    """Signal.sample_rows (one compiled call for a block) and Signal.sample (one limit, the node's
+    """Check that Signal.sample_rows equals sample per row.
+
+    Signal.sample_rows (one compiled call for a block) and Signal.sample (one limit, the node's
     path) give, row by row, exactly the numbers of the rule written out in numpy: inside the
     samples, before the first, after the last (held slope for `hold_ns`, then zero), with one
-    sample, and with the `maxlen` window cutting in."""
+    sample, and with the `maxlen` window cutting in.
+    """
     from rotor_dynamics.pipeline import Signal
     rng = np.random.default_rng(11)
     sig = Signal(maxlen=5)
@@ -166,21 +186,23 @@ def test_signal_sample_rows_equals_sample_per_row():
     for t in stamps:
         sig.add(int(t), rng.normal(size=3))
     times = np.sort(rng.uniform(stamps[0] - NS // 10, stamps[-1] + NS // 10, 300))
-    limits = np.maximum(times.astype(np.int64), stamps[0]) + rng.integers(0, 3 * NS // 10, 300)  # window binds
+    # window binds
+    limits = np.maximum(times.astype(np.int64), stamps[0]) + rng.integers(0, 3 * NS // 10, 300)
     limits[:10] = stamps[0]                 # one sample seen
     limits = np.maximum.accumulate(limits)
     val, sl, cnt = sig.sample_rows(times, limits)
     held_t, held_v = np.array(sig.stamps), np.array(sig.values)
 
     def reference(time, limit):
-        """The documented rule in plain numpy, one row: the last maxlen samples <= limit."""
+        """Apply the documented rule in plain numpy, one row: the last maxlen samples <= limit."""
         n = np.searchsorted(held_t, limit, side="right")
         ts, vs = held_t[max(0, n - 5):n].astype(float), held_v[max(0, n - 5):n]
         if ts.size == 1:
             return vs[0], np.zeros(3)
         i = min(max(np.searchsorted(ts, time, side="right") - 1, 0), ts.size - 2)
         dv = vs[i + 1] - vs[i]
-        value = vs[i] + dv / ((ts[i + 1] - ts[i]) / NS) * (min(max(time - ts[i], 0.0), ts[i + 1] - ts[i]) / NS)
+        value = vs[i] + dv / ((ts[i + 1] - ts[i])
+                              / NS) * (min(max(time - ts[i], 0.0), ts[i + 1] - ts[i]) / NS)
         slope = dv / (float(held_t[max(0, n - 5):n][i + 1] - held_t[max(0, n - 5):n][i]) / NS)
         return value, (np.zeros(3) if time - ts[-1] > 0.05 * NS else slope)
 
@@ -198,11 +220,14 @@ def test_signal_sample_rows_equals_sample_per_row():
 
 
 def test_held_rate_stops_when_the_input_goes_stale():
-    """Controls sent at 0, 4 and 5 s (Ω 27, 27, 24 rad/s), then nothing: Ω̇ is the last slope,
+    """Check that a held rate stops when the input goes stale.
+
+    Controls sent at 0, 4 and 5 s (Ω 27, 27, 24 rad/s), then nothing: Ω̇ is the last slope,
     −3 rad/s², while the sample is fresh (within input_timeout = 0.5 s) and exactly 0 after,
     with Ω held at 24. Holding the slope for ever (the old rule) gave Ω̇ = −3 at 30 s, which
     moves the UH-60 mean lag from +1.1° to −1.8°. The kernel U_OMD column is the truth here:
-    Ω̇ is the derivative of a constant once the signal is held."""
+    Ω̇ is the derivative of a constant once the signal is held.
+    """
     from rotor_dynamics.core import kernel
     pl = Pipeline({"inflow_model": "uniform", "num_elements": 4, "input_timeout": 0.5})
     t0 = 10 * NS

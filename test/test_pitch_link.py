@@ -83,7 +83,7 @@ def _jacobi_terms(rotor, y):
 
 
 def _jacobi(rotor, y):
-    """h = T2 − T0 + V per blade."""
+    """Return h = T2 − T0 + V per blade."""
     T2, T0, V, Vg = _jacobi_terms(rotor, y)
     return T2 - T0 + V + Vg
 
@@ -120,7 +120,9 @@ def test_jacobi_integral_rate_vanishes_with_pitch_coupling(seq):
 
 
 def test_jacobi_integral_over_an_rk4_run_fpl():
-    """h stays constant along 5 revolutions of RK4 (kernel path) at 2° steps, F-P-L coupled.
+    """Check the Jacobi integral over an RK4 run (FPL).
+
+    h stays constant along 5 revolutions of RK4 (kernel path) at 2° steps, F-P-L coupled.
 
     Truth: as above. Amplitudes β ±17°, ζ ±11°, rates ±0.05 Ω: the motion stays below ~20°
     (from ±0.5 rad it reaches 100° within 2 revolutions, where a 2° step no longer resolves

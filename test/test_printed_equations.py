@@ -1,5 +1,7 @@
-"""The printed equations of NASA TM-100023 (test/oracles/printed.py) against the independent
-Lagrange derivation (test/oracles/lagrange.py), and the seed's own limiting cases.
+"""The printed equations of NASA TM-100023 against an independent Lagrange derivation.
+
+The printed ones are test/oracles/printed.py, the derivation test/oracles/lagrange.py; and the
+seed's own limiting cases.
 
 (a) printed equations with the errata of docs/errata.md applied == Lagrange oracle
 (b) limiting cases 33-34, 35-36, 37 == full printed-corrected equations under their conditions
@@ -42,8 +44,10 @@ VEC = ("v", "a", "w", "w_d", "l", "g", "Q_extra")
 
 
 def random_case(rng, zero=()):
-    """Large angles, all aircraft-motion inputs non-zero, hub offsets, Omega_dot != 0,
-    theta_dot != 0; physically consistent mass moments (I m >= M^2)."""
+    """Return a random case: large angles, all aircraft-motion inputs non-zero, hub offsets.
+
+    Also Omega_dot != 0, theta_dot != 0; physically consistent mass moments (I m >= M^2).
+    """
     U = lambda a: float(rng.uniform(-a, a))  # noqa: E731
     m = rng.uniform(20.0, 60.0)
     L = rng.uniform(4.0, 8.0)
@@ -92,7 +96,8 @@ def _cases(seed, n=N_STATES, zero=()):
 def test_corrected_printed_matches_lagrange(seq):
     lag = _lagrange()
     for i, (p, s) in enumerate(_cases(100 + SEQUENCES.index(seq))):
-        ok, err = _close(printed.accelerations(seq, p, s, corrected=True), lag.accelerations(seq, p, s))
+        ok, err = _close(printed.accelerations(seq, p, s, corrected=True),
+                         lag.accelerations(seq, p, s))
         assert ok, f"{seq} state {i}: relative discrepancy {err:.3e}"
 
 
@@ -108,8 +113,11 @@ def test_eqs_33_34_colocated_lfp():
 
 
 def test_eqs_35_36_flp_without_aircraft_motion():
-    """Eqs. 35-36 == eqs. 31-32 + A4 with no aircraft motion (a = w = w_dot = 0; v and l then
-    drop out)."""
+    """Check eqs. 35-36 (FLP) without aircraft motion.
+
+    Eqs. 35-36 == eqs. 31-32 + A4 with no aircraft motion (a = w = w_dot = 0; v and l then
+    drop out).
+    """
     for i, (p, s) in enumerate(_cases(300, zero=("a", "w", "w_d"))):
         ok, err = _close(printed.flp_no_aircraft_35_36("FLP", p, s),
                          printed.accelerations("FLP", p, s, corrected=True))
@@ -118,8 +126,11 @@ def test_eqs_35_36_flp_without_aircraft_motion():
 
 @pytest.mark.parametrize("seq", SEQUENCES)
 def test_eq_37_colocated_same_inertia(seq):
-    """Lag locked (zeta = zeta_dot = zeta_ddot = 0, lag DOF removed), De = 0 and the same e, M, I
-    about the flap hinge: every sequence gives eq. 37."""
+    """Check eq. 37 with colocated hinges and the same inertia.
+
+    Lag locked (zeta = zeta_dot = zeta_ddot = 0, lag DOF removed), De = 0 and the same e, M, I
+    about the flap hinge: every sequence gives eq. 37.
+    """
     for i, (p, s) in enumerate(_cases(400, zero=("de", "m_de", "M_de", "I_de"))):
         b37, z37 = printed.flap_only_37(seq, p, s)
         assert z37 == 0.0
@@ -129,9 +140,12 @@ def test_eq_37_colocated_same_inertia(seq):
 
 @pytest.mark.parametrize("seq", SEQUENCES)
 def test_eq_37_separated_hinges_equivalent_inertia(seq):
-    """Same with De != 0: with the lag hinge locked the blade is one rigid body about the flap
+    """Check eq. 37 with separated hinges and the equivalent inertia.
+
+    Same with De != 0: with the lag hinge locked the blade is one rigid body about the flap
     hinge.  L-F-P: flap hinge at e_zeta + De, moments M_beta, I_beta.  F-P-L / F-L-P: flap hinge at
-    e_beta, moments M = M_De + De m + M_zeta, I = I_De + De^2 m + 2 De M_zeta + I_zeta."""
+    e_beta, moments M = M_De + De m + M_zeta, I = I_De + De^2 m + 2 De M_zeta + I_zeta.
+    """
     for i, (p, s) in enumerate(_cases(500)):
         if seq == "LFP":
             p37 = dict(p, e=p["e"] + p["de"])
@@ -226,12 +240,16 @@ TRIGGERS = {
 @needs_lagrange
 @pytest.mark.parametrize("key", sorted(TRIGGERS, key=lambda k: int(k[1:])))
 def test_each_erratum_silent_without_its_trigger(key):
-    """With only erratum `key` left as printed, the printed equations are exact as soon as the
-    inputs that trigger it are zero."""
+    """Check that each erratum is silent without its trigger.
+
+    With only erratum `key` left as printed, the printed equations are exact as soon as the
+    inputs that trigger it are zero.
+    """
     assert set(TRIGGERS) == set(printed.ERRATA)
     lag = _lagrange()
     seq = "FLP" if printed.ERRATA[key].startswith("eq. 32") else "FPL"
     others = set(printed.ERRATA) - {key}
     for i, (p, s) in enumerate(_cases(1100, n=5, zero=TRIGGERS[key])):
-        ok, err = _close(printed.accelerations(seq, p, s, corrected=others), lag.accelerations(seq, p, s))
+        ok, err = _close(printed.accelerations(seq, p, s, corrected=others),
+                         lag.accelerations(seq, p, s))
         assert ok, f"{key} {seq} state {i}: {err:.3e}"

@@ -256,7 +256,9 @@ def test_kernel_matches_numpy_with_restraints(sequence):
     ],
 )
 def test_schema_refuses_meaningless_restraints(values):
-    """Two stop angles, crossed stops, mismatched or non-monotonic tables, a moment at zero rate
+    """Check that the schema refuses meaningless restraints.
+
+    Two stop angles, crossed stops, mismatched or non-monotonic tables, a moment at zero rate
     (not odd), a negative (energy-producing) damper moment, a negative stiffness.
     """
     with pytest.raises(ParameterError):

@@ -78,8 +78,9 @@ def test_spin_up_in_vacuum(sequence):
 
 
 def _angular_momentum(rotor, y, I_d):
-    """H about the shaft of the drivetrain and N in-plane lagging line-mass blades (β = 0):
-    per blade Ω (m e² + 2 e M cos ζ + I) − ζ̇ (e M cos ζ + I), ζ lagging (against Ω).
+    """Return H about the shaft of the drivetrain and N in-plane lagging line-mass blades.
+
+    β = 0: per blade Ω (m e² + 2 e M cos ζ + I) − ζ̇ (e M cos ζ + I), ζ lagging (against Ω).
     """
     N = rotor.N
     zeta, zeta_d, Om = y[N : 2 * N], y[3 * N : 4 * N], y[4 * N + 4]
@@ -157,7 +158,9 @@ def test_hover_drive_power_equals_aerodynamic_power(sequence):
 @pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed")
 @pytest.mark.parametrize("sequence", SEQUENCES)
 def test_kernel_matches_numpy_free_rotor_speed(sequence):
-    """Numpy (direct solve at the resolved Ω̇) == kernel (superposition of two blade passes) to
+    """Check that the kernel matches numpy with a free rotor speed.
+
+    Numpy (direct solve at the resolved Ω̇) == kernel (superposition of two blade passes) to
     1e-12, with air, aircraft motion, couplings, cyclic, restraints; and the hub loads too.
     """
     rng = np.random.default_rng(11)
@@ -240,7 +243,9 @@ def _spin_pipeline(params, Q, rate=50.0, seconds=1.0, block=False):
 
 
 def test_pipeline_spin_up_from_the_rotor_joint_effort():
-    """Pipeline (node and evaluator path): the `rotor` joint effort of controls is the drive
+    """Check the pipeline's spin-up from the rotor joint effort.
+
+    Pipeline (node and evaluator path): the `rotor` joint effort of controls is the drive
     torque, Ω starts at `rotor_speed` and `blade_states` reports the integrated Ω.
 
     Truth: the rigid-rotor Ω(t) = Ω0 + Q t/(I_d + N ∫r² dm) (stiff hinges, vacuum, level), to
@@ -271,7 +276,9 @@ def test_pipeline_spin_up_from_the_rotor_joint_effort():
 
 
 def test_pipeline_mode_switch_at_run_time():
-    """Prescribed -> free starts from the controls' current Ω; free -> prescribed returns to the
+    """Check the pipeline's mode switch at run time.
+
+    Prescribed -> free starts from the controls' current Ω; free -> prescribed returns to the
     controls' Ω; the blade states are kept (no restart). Truth: the controls' Ω (25 rad/s) and,
     with zero drive torque in vacuum and stiff hinges, Ω held to 1e-6 over 0.2 s.
     """
@@ -304,7 +311,9 @@ def test_pipeline_mode_switch_at_run_time():
 
 
 def test_vertical_descent_settles_to_steady_autorotation():
-    """Zero drive torque, 25 m/s vertical descent (windmill-brake state, > 2 v_h: momentum
+    """Check that vertical descent settles to steady autorotation.
+
+    Zero drive torque, 25 m/s vertical descent (windmill-brake state, > 2 v_h: momentum
     inflow is valid), θ0 = 0.1 rad, gravity, GenHel-like lag spring and damper.
 
     Truth: a steady autorotation is the one rotor speed at which the air's shaft torque on the

@@ -1,5 +1,7 @@
-"""Run-time parameter changes on the live node (issue 10, Build 1): each one moves the output the
-way physics says, and a change that is not a restart keeps the blade state continuous.
+"""Run-time parameter changes on the live node (issue 10, Build 1).
+
+Each one moves the output the way physics says, and a change that is not a restart keeps the blade
+state continuous.
 
 One node process, started as a user would (the console script, `use_sim_time` with a `/clock`
 that this test drives), flies a steady hover while the parameters are changed one after the
@@ -135,12 +137,12 @@ class Flight:
         self.log = ""
 
     def before(self, name):
-        """The outputs of the steady window just before the change `name`, and the last one."""
+        """Return the outputs of the steady window just before the change `name`, and the last."""
         i = self.first_after[name]
         return self.outputs[i - WINDOW:i], self.outputs[i - 1]
 
     def after(self, name):
-        """The first output after the change `name`, and the steady window before the next."""
+        """Return the first output after the change `name`, and the steady window after it."""
         i = self.first_after[name]
         names = [s[0] for s in STEPS]
         k = names.index(name)
@@ -210,10 +212,12 @@ def flight():
         last = T0
 
         def step():
-            """One clock tick; returns when the output of the latest grid instant <= t is in.
-            At a publish period longer than the tick, the node's timer fires every other tick
-            with a phase of its own, so the output of an instant on the grid may come one tick
-            late: then it is waited for at the next tick."""
+            """Advance one clock tick; return once the latest grid instant <= t has its output.
+
+            At a publish period longer than the tick, the node's timer fires every other tick with
+            a phase of its own, so the output of an instant on the grid may come one tick late:
+            then it is waited for at the next tick.
+            """
             nonlocal t, last
             t += TICK
             publish(t)
@@ -269,7 +273,9 @@ def flight():
 @pytest.mark.parametrize("name", [s[0] for s in STEPS
                                   if s[0] != "hinge_sequence" and s[1] is not None])
 def test_blade_state_is_continuous_across_the_change(flight, name):
-    """Truth: the blade state is the solution of an ODE whose right-hand side changes at the
+    """Check that blade state is continuous across the change.
+
+    Truth: the blade state is the solution of an ODE whose right-hand side changes at the
     change; the state itself does not jump. Over the output period Δt from the last output before
     the change to the first after it, each blade's flap and lag move by at most Δt times their
     largest rate on the interval, bounded here by 1.5 · Δt · max(|rate before|, |rate after|)
@@ -277,7 +283,8 @@ def test_blade_state_is_continuous_across_the_change(flight, name):
     half the swept azimuth ≥ 0.89 at 40 ms, well inside the factor 1.5), plus 1e-9 rad.
     A restart (blades put back at an equilibrium, rates zero) breaks this bound: the bound is
     then 1.5 Δt times the rate before (about zero in hover) while the angle jumps to the new
-    equilibrium. ψ must also advance by Ω Δt (checked for rotor_speed separately)."""
+    equilibrium. ψ must also advance by Ω Δt (checked for rotor_speed separately).
+    """
     _, last = flight.before(name)
     first, _ = flight.after(name)
     dt = (first.stamp - last.stamp) / NS
@@ -292,12 +299,15 @@ def test_blade_state_is_continuous_across_the_change(flight, name):
 # -- each parameter moves the output the way physics says --------------------------------------
 
 def test_air_density_scales_the_aerodynamic_thrust(flight):
-    """Truth: at a fixed inflow ratio (prescribed inflow) and rotor speed every blade-element
+    """Check that air_density scales the aerodynamic thrust.
+
+    Truth: at a fixed inflow ratio (prescribed inflow) and rotor speed every blade-element
     force is proportional to ρ, so the aerodynamic thrust T_a = F_z + N m g (the hub force plus
     the blades' weight, which it carries in steady hover) halves with ρ. Tolerance 1.5 %: the
     coning also halves (3.2° to 1.6°) and the mean lag with it, which changes the elements'
     velocity components by 1 − cos terms of those angles (≈ 0.3 %, 0.3 %) and their drag
-    component (measured 0.75 % in all)."""
+    component (measured 0.75 % in all).
+    """
     before, _ = flight.before("air_density")
     _, after = flight.after("air_density")
     ratio = (_mean(after, "force")[2] + WEIGHT) / (_mean(before, "force")[2] + WEIGHT)
@@ -313,7 +323,8 @@ def test_rotor_speed_parameter_sets_omega_and_thrust_scales_as_omega_squared(fli
     advances by Ω_new Δt over that interval (ψ̇ = Ω integrated exactly; to 1e-9 rad). At a
     fixed inflow ratio, C_T is fixed, so the aerodynamic thrust scales as Ω² (27 → 24 rad/s:
     0.790). Tolerance 1 %: coning changes only through the gravity term g M_β/(I_β Ω²) (0.15°),
-    a second-order effect on the thrust (measured 0.1 %)."""
+    a second-order effect on the thrust (measured 0.1 %).
+    """
     before, last = flight.before("rotor_speed")
     first, after = flight.after("rotor_speed")
     assert last.velocities[-1] == 27.0 and first.velocities[-1] == OMEGA_2
@@ -325,11 +336,14 @@ def test_rotor_speed_parameter_sets_omega_and_thrust_scales_as_omega_squared(fli
 
 
 def test_flap_spring_lowers_the_coning_by_the_flap_frequency_ratio(flight):
-    """Truth (REFERENCE-DATA §1.3): β0 = (F0 − g M_β/(I_β Ω²)) / ν_β², with ν_β² = 1 + e_β M_β/I_β
+    """Check that flap_spring lowers the coning by the flap frequency ratio.
+
+    Truth (REFERENCE-DATA §1.3): β0 = (F0 − g M_β/(I_β Ω²)) / ν_β², with ν_β² = 1 + e_β M_β/I_β
     + K_β/(I_β Ω²) and F0 independent of the spring at a fixed inflow, so the coning scales by
     ν_β²(0)/ν_β²(K_β). K_β = 0.5 I_β Ω² adds 0.5: ratio 0.694 for e_β = 0.681 m (the flap hinge of
     this L-F-P hub), uniform blade M_β, I_β by hand. Tolerance 1 %: the thrust and lag change
-    slightly with the coning (second order; measured 0.05 %)."""
+    slightly with the coning (second order; measured 0.05 %).
+    """
     before, _ = flight.before("flap_spring")
     _, after = flight.after("flap_spring")
     nu2 = 1.0 + E_FLAP * M_BETA / I_BETA
@@ -338,12 +352,15 @@ def test_flap_spring_lowers_the_coning_by_the_flap_frequency_ratio(flight):
 
 
 def test_inflow_ratio_of_prescribed_inflow_changes_the_thrust(flight):
-    """Prescribed inflow holds λ0 at `inflow_ratio`; the README says a good value takes effect at
+    """Check that inflow_ratio of prescribed inflow changes the thrust.
+
+    Prescribed inflow holds λ0 at `inflow_ratio`; the README says a good value takes effect at
     the next step. Truth (blade-element thrust, REFERENCE-DATA §1.5, lift on [x_c, B]):
     ∂C_T/∂λ = −(σa/2) ∫ x dx = −(σa/4)(B² − x_c²), so raising λ from 0.05 to 0.07 at ρ = 0.6125,
     Ω = 24 rad/s lowers the thrust by 10.8 kN. Tolerance 10 %: the closed form neglects the
     coning (cos β0), the drag's thrust component and the lag sweep (fresh pipelines started at
-    the two ratios differ from it by 1.8 %)."""
+    the two ratios differ from it by 1.8 %).
+    """
     before, _ = flight.before("inflow_ratio")
     _, after = flight.after("inflow_ratio")
     sigma = N * CHORD / (math.pi * R)
@@ -356,11 +373,14 @@ def test_inflow_ratio_of_prescribed_inflow_changes_the_thrust(flight):
 
 
 def test_shaft_tilt_forward_turns_the_blade_weight_in_the_hub_frame(flight):
-    """Truth: the published wrench is in the hub frame (x fwd, y left, z up along the shaft).
+    """Check that shaft_tilt_forward turns the blade weight in the hub frame.
+
+    Truth: the published wrench is in the hub frame (x fwd, y left, z up along the shaft).
     Tilting the shaft top forward by i (eq. 4a) turns world down to (sin i, 0, cos i) in
     hub-body axes, so the blades' weight adds N m g sin i = +456 N to force.x (at rest, no
     aerodynamic force along the disc). Tolerance 2 %: the in-plane gravity tilts the disc a
-    little, which tilts the 50 kN thrust (measured 0.55 %)."""
+    little, which tilts the 50 kN thrust (measured 0.55 %).
+    """
     before, _ = flight.before("shaft_tilt_forward")
     _, after = flight.after("shaft_tilt_forward")
     dfx = _mean(after, "force")[0] - _mean(before, "force")[0]
@@ -368,7 +388,9 @@ def test_shaft_tilt_forward_turns_the_blade_weight_in_the_hub_frame(flight):
 
 
 def test_hub_position_adds_the_blades_reaction_to_the_hub_acceleration(flight):
-    """The aircraft is given a steady yaw acceleration ṙ (accel topic, c.g. not accelerating,
+    """Check that hub_position adds the blades' reaction to the hub acceleration.
+
+    The aircraft is given a steady yaw acceleration ṙ (accel topic, c.g. not accelerating,
     no rates); then the hub is moved l_x = 2 m ahead of the c.g. (`hub_position`).
 
     Truth (rigid-body kinematics, by hand): the hub centre now accelerates by
@@ -379,7 +401,8 @@ def test_hub_position_adds_the_blades_reaction_to_the_hub_acceleration(flight):
     disc a little (fully settled fresh pipelines: 0.1 %), and the window ends 1.2 s after the
     change, when the lag transient it starts has decayed to about 1 % (e^(−ζ_d ν_ζ Ω t) with
     ζ_d ≈ 0.58, ν_ζ ≈ 0.27: e^−4.5); measured 0.5 %. A sign error of the offset gives +932 N, a
-    change that is not applied 0 N."""
+    change that is not applied 0 N.
+    """
     before, _ = flight.before("hub_position")
     _, after = flight.after("hub_position")
     dfy = _mean(after, "force")[1] - _mean(before, "force")[1]
@@ -396,8 +419,11 @@ def test_hub_frame_id_is_the_published_frame(flight):
 
 
 def test_publish_rate_sets_the_output_grid(flight):
-    """Truth: after `publish_rate` 25 Hz the outputs are exactly the instants k/25 s of the
-    absolute grid (every 40 ms, none in between) while the clock still advances by 20 ms."""
+    """Check that publish_rate sets the output grid.
+
+    Truth: after `publish_rate` 25 Hz the outputs are exactly the instants k/25 s of the
+    absolute grid (every 40 ms, none in between) while the clock still advances by 20 ms.
+    """
     _, last = flight.before("publish_rate")
     i = flight.first_after["publish_rate"]
     stamps = [o.stamp for o in flight.outputs[i - 1:]]
@@ -408,12 +434,15 @@ def test_publish_rate_sets_the_output_grid(flight):
 
 
 def test_hinge_sequence_switch_gives_the_rotor_a_fresh_start_gives(flight):
-    """Truth: a hinge-sequence change restarts the blades cleanly, so after it the node must fly
+    """Check that a hinge_sequence switch gives the rotor a fresh start.
+
+    Truth: a hinge-sequence change restarts the blades cleanly, so after it the node must fly
     the rotor that a pipeline started fresh with the node's final parameters (F-P-L) flies: the
     same steady coning and mean lag (the offline core started at its equilibrium, the same
     constant inputs). Tolerance 1e-5 rad on window means: both sit at the same periodic solution
     up to the 4P ripple of the tilted shaft (measured 1e-8 rad); L-F-P differs by 5e-3 rad in
-    coning and 4e-2 rad in lag, so a switch that is not applied cannot pass."""
+    coning and 4e-2 rad in lag, so a switch that is not applied cannot pass.
+    """
     params = dict(LAUNCH)
     for _, change, _ in STEPS:
         params.update(change or {})

@@ -27,8 +27,11 @@ VACUUM = dict(BASE, air_density=0.0, flap_damper=40000.0)   # ρ = 0: the damper
 
 def fly(params, seconds, collective=0.4, lateral=0.0, longitudinal=0.0, omega=OMEGA,
         w=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), accel=None):
-    """Constant inputs (level attitude, body velocity v and rate w, base frame FLU), fed causally
-    at the output rate; returns (pipeline, outputs at k / RATE for k = 0..seconds * RATE)."""
+    """Feed constant inputs causally at the output rate.
+
+    Level attitude, body velocity v and rate w, base frame FLU. Return (pipeline, outputs at k /
+    RATE for k = 0..seconds * RATE).
+    """
     pl = Pipeline(params)
     outs = []
     for k in range(int(round(seconds * RATE)) + 1):
@@ -77,9 +80,12 @@ def test_shaft_tilt_signs_from_the_blade_weight_in_the_hub_frame():
 
 
 def test_lateral_tilt_alone_pulls_the_weight_to_the_right():
-    """The lateral tilt on its own (i = 0, j = 0.2): force = N m g (0, −sin j, −cos j), y < 0
+    """Check that a lateral tilt alone pulls the weight to the right.
+
+    The lateral tilt on its own (i = 0, j = 0.2): force = N m g (0, −sin j, −cos j), y < 0
     (the weight pulls toward the side the shaft top leans to, right). Same truth and tolerance
-    as above; with the sign of j flipped the y force would be +908 N instead of −908 N."""
+    as above; with the sign of j flipped the y force would be +908 N instead of −908 N.
+    """
     j = 0.2
     pl, outs = fly(dict(VACUUM, shaft_tilt_lateral=j), 2.0)
     W = blade_mass_total(pl) * G
@@ -92,7 +98,9 @@ def test_lateral_tilt_alone_pulls_the_weight_to_the_right():
 # -- hub offset ------------------------------------------------------------------------------
 
 def test_hub_offset_in_plane_acceleration_from_a_yaw_acceleration():
-    """Vacuum, no rates, a steady yaw acceleration ṙ (accel topic), hub at l = (l_x, 0, l_z)
+    """Check the hub offset's in-plane acceleration from a yaw acceleration.
+
+    Vacuum, no rates, a steady yaw acceleration ṙ (accel topic), hub at l = (l_x, 0, l_z)
     from the c.g. (base frame FLU), the c.g. itself not accelerating.
 
     Truth (by hand): the hub centre accelerates by ω̇ × l = (0, 0, ṙ) × (l_x, 0, l_z)
@@ -115,7 +123,9 @@ def test_hub_offset_in_plane_acceleration_from_a_yaw_acceleration():
 
 
 def test_hub_offset_equals_moving_the_cg_motion_to_the_hub():
-    """With air, body rates ω and angular accelerations ω̇ in all axes, and a hub at l from the
+    """Check that a hub offset equals moving the c.g. motion to the hub.
+
+    With air, body rates ω and angular accelerations ω̇ in all axes, and a hub at l from the
     c.g. (all components nonzero), the rotor can only feel the motion of the hub centre.
 
     Truth (rigid-body kinematics, by hand): the hub centre moves with v + ω × l and accelerates
@@ -154,8 +164,11 @@ def test_hub_offset_equals_moving_the_cg_motion_to_the_hub():
 # -- the published moment: roll from lateral cyclic, pitch from longitudinal cyclic -------------
 
 def _flapping(pl, outs, n):
-    """(β0, β1c, β1s) from the published blade_states: β_k at ψ_k = ψ + 2π(k−1)/N of the N
-    blades at each of the last n outputs, least squares, averaged."""
+    """Return (β0, β1c, β1s) from the published blade_states.
+
+    β_k at ψ_k = ψ + 2π(k−1)/N of the N blades at each of the last n outputs, least squares,
+    averaged.
+    """
     N = pl.rotor.N
     coef = []
     for o in outs[-n:]:
@@ -166,11 +179,14 @@ def _flapping(pl, outs, n):
 
 
 def _hover_flap_response(pl, theta1c, theta1s):
-    """Closed-form first-harmonic flapping in hover for a cyclic pitch θ1c cos ψ + θ1s sin ψ
+    """Return the closed-form first-harmonic flapping in hover for a cyclic pitch.
+
+    Closed-form first-harmonic flapping in hover for a cyclic pitch θ1c cos ψ + θ1s sin ψ
     (REFERENCE-DATA §1.3 with the pitch forcing of §1.4): in ψ-time
     β'' + C β' + ν² β = Kθ (θ1c cos ψ + θ1s sin ψ), so with δ = ν² − 1 = e M_β / I_β
     δ β1c + C β1s = Kθ θ1c and δ β1s − C β1c = Kθ θ1s, where
-    C = (γ/2) ∫ x (x − ē)² dx, Kθ = (γ/2) ∫ (x − ē) x² dx over the lifting span [x_c, B]."""
+    C = (γ/2) ∫ x (x − ē)² dx, Kθ = (γ/2) ∫ (x − ē) x² dx over the lifting span [x_c, B].
+    """
     p, b = pl.params, pl.rotor.props
     R = p["radius"]
     e, xc, B = b.e / R, p["root_cutout"] / R, p["tip_loss_factor"]

@@ -176,8 +176,11 @@ def test_messy_bag_streamed_equals_in_memory(tmp_path, params, monkeypatch):
 
 
 def test_multi_bag_input_streamed_equals_in_memory(tmp_path, params, monkeypatch):
-    """The messy flight split over two bags (alternate messages), one sqlite3, one mcap:
-    ties and the order across bags as `_bag_order_messages` gives them, in both paths."""
+    """Check that multi-bag input streamed equals it in memory.
+
+    The messy flight split over two bags (alternate messages), one sqlite3, one mcap:
+    ties and the order across bags as `_bag_order_messages` gives them, in both paths.
+    """
     recs = sorted(messy_records(seed=5), key=lambda r: r[2])
     a = write(tmp_path / "part_a", recs[0::2])
     b = write(tmp_path / "part_b.mcap", recs[1::2], storage="mcap")
@@ -189,8 +192,11 @@ def test_multi_bag_input_streamed_equals_in_memory(tmp_path, params, monkeypatch
 
 @pytest.mark.parametrize("seed", range(40))
 def test_screen_in_chunks_equals_outlying_stamps(seed):
-    """`_Screen` fed in random chunks decides exactly as `outlying_stamps` over the whole topic
-    (random stamps with outliers, runs, steps; short topics: the n < 3 rule and the ends)."""
+    """Check that the screen in chunks equals outlying_stamps.
+
+    `_Screen` fed in random chunks decides exactly as `outlying_stamps` over the whole topic
+    (random stamps with outliers, runs, steps; short topics: the n < 3 rule and the ends).
+    """
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 60))
     rec = np.cumsum(rng.integers(1, 30 * MS, n)).astype(np.int64) + T0
@@ -215,8 +221,11 @@ def test_screen_in_chunks_equals_outlying_stamps(seed):
 
 @pytest.mark.parametrize("seed", range(20))
 def test_merge_equals_a_stable_sort(seed, tmp_path, monkeypatch):
-    """`_merge` of sorted runs (pages of 3) equals the stable sort of their concatenation: the
-    in-memory order, ties (many equal stamps) in recording order."""
+    """Check that the merge equals a stable sort.
+
+    `_merge` of sorted runs (pages of 3) equals the stable sort of their concatenation: the
+    in-memory order, ties (many equal stamps) in recording order.
+    """
     monkeypatch.setattr(bagio, "PAGE", 3)
     rng = np.random.default_rng(seed)
     spill = bagio._Spill(tmp_path / "runs")
@@ -252,8 +261,11 @@ def test_fresh_intervals_page_by_page(seed):
 
 
 def test_plot_decimated_and_says_so(tmp_path, params, monkeypatch):
-    """A run longer than PLOT_ROWS is plotted from every k-th output, k = ceil(n / PLOT_ROWS),
-    and the figure's title says so (a plausible bug: silently plotting a subsample)."""
+    """Check that the plot is decimated and says so.
+
+    A run longer than PLOT_ROWS is plotted from every k-th output, k = ceil(n / PLOT_ROWS),
+    and the figure's title says so (a plausible bug: silently plotting a subsample).
+    """
     import matplotlib.figure
 
     from rotor_dynamics import plotting

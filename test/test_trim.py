@@ -1,5 +1,8 @@
-"""core.trim: hover and forward-flight trim of the UH-60A, both targets, fixed attitude, and the
-consistency of the trimmed state with the pipeline the node and the evaluator use."""
+"""core.trim: hover and forward-flight trim of the UH-60A.
+
+Both targets, fixed attitude, and the consistency of the trimmed state with the pipeline the node
+and the evaluator use.
+"""
 from __future__ import annotations
 
 import math
@@ -9,8 +12,8 @@ import pytest
 
 from rotor_dynamics.config import load_parameters
 from rotor_dynamics.core.blade import twist_at
-from rotor_dynamics.core.trim import (KNOT, POUND, FlightCondition, attitude_matrix, attitude_quaternion,
-                                      flight_state, trim)
+from rotor_dynamics.core.trim import (KNOT, POUND, FlightCondition, attitude_matrix,
+                                      attitude_quaternion, flight_state, trim)
 from rotor_dynamics.frames import quat_to_matrix
 from rotor_dynamics.pipeline import Pipeline
 
@@ -40,7 +43,7 @@ def test_hover_trim_uh60(uh60, hover):
     assert r.thrust_coefficient == pytest.approx(0.00567, rel=0.01)
     assert r.aero_thrust == pytest.approx(W, rel=0.01)             # the rotor carries the aircraft
     blades = 4 * 116.5 * uh60["gravity"]
-    assert r.thrust == pytest.approx(W - blades, rel=0.01)          # the hub carries it less the blades
+    assert r.thrust == pytest.approx(W - blades, rel=0.01)  # the hub carries it less the blades
     th75 = r.collective + float(twist_at(uh60, np.array([0.75 * uh60["radius"]]))[0])
     assert 6 * DEG < th75 < 13 * DEG and 12 * DEG < r.collective < 24 * DEG
     assert abs(r.lateral_cyclic) < 0.2 * DEG and abs(r.longitudinal_cyclic) < 0.2 * DEG
@@ -57,7 +60,9 @@ def test_hover_trim_uh60(uh60, hover):
 def test_forward_flight_trim_uh60(uh60, hover, cruise):
     r = cruise
     assert r.converged, r.residual
-    assert r.advance_ratio == pytest.approx(120 * KNOT * math.cos(r.pitch - uh60["shaft_tilt_forward"]) / (27 * 8.178), rel=0.02)
+    assert r.advance_ratio == pytest.approx(120 * KNOT
+                                            * math.cos(r.pitch - uh60["shaft_tilt_forward"])
+                                            / (27 * 8.178), rel=0.02)
     # forward cyclic, nose-down disc, flapback relative to the no-feathering plane
     assert r.longitudinal_cyclic > 2 * DEG
     assert r.pitch < hover.pitch - 2 * DEG
@@ -91,7 +96,8 @@ def test_flapping_target_and_fixed_attitude(uh60):
 def test_turn_banks_into_the_turn(uh60):
     p = load_parameters(["uh60"], COARSE)
     rate = 9.80665 * math.tan(20 * DEG) / (80 * KNOT)
-    r = trim(p, FlightCondition(speed=80 * KNOT, weight=W, drag_area=2.3, turn_rate=rate))   # left turn
+    # left turn
+    r = trim(p, FlightCondition(speed=80 * KNOT, weight=W, drag_area=2.3, turn_rate=rate))
     assert r.converged
     assert r.roll == pytest.approx(-20 * DEG, abs=1.5 * DEG)
     assert r.aero_thrust == pytest.approx(W / math.cos(20 * DEG), rel=0.02)
@@ -104,13 +110,16 @@ def test_flight_state_and_attitude_conventions():
     assert np.allclose(quat_to_matrix(q), attitude_matrix(0.1, -0.2, 0.3))
     R = attitude_matrix(0.1, 0.0)
     assert (R @ [1, 0, 0])[2] > 0                                     # nose up
-    assert (attitude_matrix(0.0, 0.1) @ [0, 1, 0])[2] > 0             # right wing down: left wing up
+    assert (attitude_matrix(0.0, 0.1) @ [0, 1, 0])[2] > 0  # right wing down: left wing up
     turn = flight_state(FlightCondition(speed=50.0, turn_rate=0.1), 0.0, 0.0)
     assert np.allclose(turn.acceleration, [0, 5.0, 0])                # centripetal, to the left
 
 
 def test_trimmed_state_is_steady_in_the_pipeline():
-    """The trim's inputs, sent as odometry/IMU/controls through the Pipeline, hold the trimmed loads."""
+    """Check that the trim's inputs, sent through the Pipeline, hold the trimmed loads.
+
+    The inputs are sent as odometry/IMU/controls.
+    """
     p = load_parameters(["uh60"], COARSE)
     fc = FlightCondition(speed=70 * KNOT, weight=W, drag_area=2.0, turn_rate=0.05)
     r = trim(p, fc)

@@ -1,5 +1,7 @@
-"""Untrusted and foreign bags (issue 16): bogus header stamps, stale spans, a late controls
-message, held controls, short schema names, and 30 randomly corrupted bags through the CLI.
+"""Untrusted and foreign bags (issue 16).
+
+Bogus header stamps, stale spans, a late controls message, held controls, short schema names, and
+30 randomly corrupted bags through the CLI.
 
 Bags are written here with rosbags (record time = stamp + 3 ms unless a test says otherwise); the
 rotor is coarsened as in test_evaluate.py. The truth is mostly "the same CSV table as the clean
@@ -67,7 +69,10 @@ def _v3(x, y, z):
 
 
 def make(kind, t_ns, sec=None, nanosec=None, th0=0.3):
-    """An input message stamped t_ns (or with sec / nanosec forced): hover, IMU +g, controls."""
+    """Return an input message stamped t_ns (or with sec / nanosec forced).
+
+    Hover, IMU +g, controls.
+    """
     s, n = divmod(int(t_ns), NS)
     hdr = Header(
         stamp=Time(sec=s if sec is None else sec, nanosec=n if nanosec is None else nanosec),
@@ -115,8 +120,10 @@ def stream(kinds=("odom", "imu", "controls"), start=0.0, stop=1.0, hz=100, offse
 
 
 def write(path: Path, recs, storage="sqlite3", types=None) -> Path:
-    """A bag of (kind, stamp, record, msg) records, written in record-time order; `types`
-    overrides the connection type names (the schema name a foreign writer uses)."""
+    """Write a bag of (kind, stamp, record, msg) records, in record-time order.
+
+    `types` overrides the connection type names (the schema name a foreign writer uses).
+    """
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     names = dict(TYPES, **(types or {}))
     with Writer(path, version=9, storage_plugin=plugin) as w:
@@ -166,10 +173,13 @@ def csv_rows(path: Path) -> list[str]:
     "sec,nanosec", [(2**31 - 1, 0), (2**31 - 1, 999_999_999), (-(2**31), 0), (1, 0)]
 )
 def test_one_bogus_stamp_is_refused_and_changes_nothing(tmp_path, sec, nanosec):
-    """The issue's case: a 1 s bag at 100 Hz, one IMU message with sec = 2**31 - 1 (or at the
+    """Check that one bogus stamp is refused and changes nothing.
+
+    The issue's case: a 1 s bag at 100 Hz, one IMU message with sec = 2**31 - 1 (or at the
     other extreme, or near the epoch). Truth: the run ends (subprocess timeout as the guard),
     exit 0, the message is reported as one bad stamp, and the CSV is the clean bag's CSV with
-    that message removed, byte for byte (the refused message influences nothing)."""
+    that message removed, byte for byte (the refused message influences nothing).
+    """
     recs = stream()
     j = next(i for i, r in enumerate(recs) if r[0] == "imu" and r[1] == T0 + 50 * 10 * MS)
     bad = list(recs)
@@ -200,10 +210,13 @@ def test_one_bogus_stamp_is_refused_and_changes_nothing(tmp_path, sec, nanosec):
 
 
 def test_bogus_stamp_the_record_time_agrees_with_still_bounds_the_work(tmp_path):
-    """A writer that used the (bogus) header stamp as record time: the second opinion cannot
+    """Check that a bogus stamp the record time agrees with still bounds the work.
+
+    A writer that used the (bogus) header stamp as record time: the second opinion cannot
     refuse it. The freshness gate still bounds the work by the data: no output instant at
     68 years (odometry is not fresh there), the run ends, and the numbers are the clean bag's
-    (the sample stamped 2**31 - 1 s is after every output, so causally never used)."""
+    (the sample stamped 2**31 - 1 s is after every output, so causally never used).
+    """
     recs = stream()
     j = next(i for i, r in enumerate(recs) if r[0] == "imu" and r[1] == T0 + 500 * MS)
     far = (2**31 - 1) * NS
@@ -232,10 +245,13 @@ def test_bogus_stamp_the_record_time_agrees_with_still_bounds_the_work(tmp_path)
 
 
 def test_outlier_run_refused_but_time_base_changes_kept(tmp_path):
-    """Three consecutive IMU stamps 1000 s away and back are refused (3 bad stamps); a stamp jump
+    """Check that an outlier run is refused but time-base changes are kept.
+
+    Three consecutive IMU stamps 1000 s away and back are refused (3 bad stamps); a stamp jump
     of +100 s or -10 s that every later message of every topic follows (a restart, a clock
     reset; the record time runs on) refuses nothing. Truth: counts by hand; the outlier bag's
-    table equals the clean bag's, the jumping bags give the grid instants of both parts."""
+    table equals the clean bag's, the jumping bags give the grid instants of both parts.
+    """
     recs = stream()
     idx = [
         i for i, r in enumerate(recs) if r[0] == "imu" and T0 + 400 * MS <= r[1] < T0 + 430 * MS
@@ -265,9 +281,12 @@ def test_outlier_run_refused_but_time_base_changes_kept(tmp_path):
 
 # -- outputs only where there is data -----------------------------------------------------------
 def test_late_controls_message_does_not_extend_the_outputs(tmp_path):
-    """One controls message stamped 56 s after the rest: the outputs end with the sensor data
+    """Check that a late controls message does not extend the outputs.
+
+    One controls message stamped 56 s after the rest: the outputs end with the sensor data
     (the issue saw 56 s of outputs from held inputs). Truth: the grid instants of [T0, T0 + 1 s],
-    and the table of the bag without that message (it comes after every output)."""
+    and the table of the bag without that message (it comes after every output).
+    """
     recs = stream()
     late = T0 + 57 * NS
     s = evaluate(
@@ -284,10 +303,13 @@ def test_late_controls_message_does_not_extend_the_outputs(tmp_path):
 
 
 def test_controls_sent_once_are_held(tmp_path):
-    """Controls are a setpoint stream, often recorded only on change: one message at the start,
+    """Check that controls sent once are held.
+
+    Controls are a setpoint stream, often recorded only on change: one message at the start,
     then odometry and IMU for 5 s (10x input_timeout). Truth: an output at every grid instant
     of [T0, T0 + 5 s], no stale span, and the held collective in effect at the end: the mean
-    root pitch of the 4 blades is θ0 = 0.3 rad (their cyclic terms cancel at 90° spacing)."""
+    root pitch of the 4 blades is θ0 = 0.3 rad (their cyclic terms cancel at 90° spacing).
+    """
     recs = stream(kinds=("odom", "imu"), stop=5.0) + [
         ("controls", T0, T0 + 3 * MS, make("controls", T0))
     ]
@@ -301,13 +323,16 @@ def test_controls_sent_once_are_held(tmp_path):
 
 @pytest.mark.parametrize("resume", [3.0, 2.2])
 def test_stale_span_is_skipped_without_integrating(tmp_path, resume):
-    """Odometry and IMU on [0, 1] s and again from `resume` s (controls throughout): a dropout
+    """Check that a stale span is skipped without integrating.
+
+    Odometry and IMU on [0, 1] s and again from `resume` s (controls throughout): a dropout
     longer than input_timeout (0.5 s), itself longer (3.0) or shorter (2.2) than MAX_CATCHUP.
     Truth, from the rule of docs/offline.md: outputs at the grid instants of [0, 1] and
     [resume, resume + 1] s, one stale span of resume − 1 s (last sample to next sample) in the
     summary line, and no integration through it: the first output after the span has exactly
     the blade angles and azimuth of the last one before it (1.2 s at 27 rad/s would have turned
-    the rotor 30 rad)."""
+    the rotor 30 rad).
+    """
     recs = (
         stream(kinds=("odom", "imu"), stop=1.0)
         + stream(kinds=("odom", "imu"), start=resume, stop=resume + 1)
@@ -332,8 +357,11 @@ def test_stale_span_is_skipped_without_integrating(tmp_path, resume):
 
 
 def test_every_message_of_a_topic_non_finite_is_no_data(tmp_path):
-    """The freshness gate counts only samples the pipeline accepts: IMU messages with NaN on
-    (0.3, 0.7) s make a stale span there (NaN is no data), exactly as missing messages would."""
+    """Check that a topic whose every message is non-finite has no data.
+
+    The freshness gate counts only samples the pipeline accepts: IMU messages with NaN on
+    (0.3, 0.7) s make a stale span there (NaN is no data), exactly as missing messages would.
+    """
     recs = stream()
     nan = [r for r in recs if r[0] == "imu" and T0 + 300 * MS < r[1] < T0 + 1000 * MS - 300 * MS]
     for r in nan:
@@ -351,9 +379,12 @@ def test_every_message_of_a_topic_non_finite_is_no_data(tmp_path):
 
 # -- foreign schema names -------------------------------------------------------------------------
 def test_short_schema_names_are_accepted(tmp_path):
-    """A standalone .mcap whose schemas are named `nav_msgs/Odometry` etc. (mcap's own ROS 2
+    """Check that short schema names are accepted.
+
+    A standalone .mcap whose schemas are named `nav_msgs/Odometry` etc. (mcap's own ROS 2
     writer and examples; no type hash): accepted as `pkg/msg/Type`, the same table as the
-    canonical names, and the output bag keeps the canonical names."""
+    canonical names, and the output bag keeps the canonical names.
+    """
     recs = stream(kinds=("odom", "imu", "controls"))
     short = {k: v.replace("/msg/", "/") for k, v in TYPES.items()}
     write(tmp_path / "short", recs, storage="mcap", types=short)
@@ -379,8 +410,11 @@ def test_short_schema_names_are_accepted(tmp_path):
 
 
 def test_short_name_of_the_wrong_type_is_still_refused(tmp_path):
-    """Accepting `pkg/Type` must not accept any type: IMU messages on /odom named
-    `sensor_msgs/Imu` are refused with the one-line error naming both types, exit 1."""
+    """Check that a short name of the wrong type is still refused.
+
+    Accepting `pkg/Type` must not accept any type: IMU messages on /odom named
+    `sensor_msgs/Imu` are refused with the one-line error naming both types, exit 1.
+    """
     recs = [
         (("odom" if k == "imu" else k), t, rec, m)
         for k, t, rec, m in stream(kinds=("imu", "controls"))
@@ -470,13 +504,16 @@ def _corrupt(rng: random.Random, raw: bytes) -> bytes:
 
 
 def test_thirty_corrupted_bags_end_cleanly(tmp_path):
-    """30 bags (seeded), each a valid 1 s bag of odom, IMU and controls at 50 Hz with 1-20 of its
+    """Check that thirty corrupted bags end cleanly.
+
+    30 bags (seeded), each a valid 1 s bag of odom, IMU and controls at 50 Hz with 1-20 of its
     messages corrupted (stamps at the extremes, lengths forged, truncation, trailing or inserted
     bytes, flipped bytes, NaN/Inf). Every run ends within 10 s (faulthandler's watchdog in the
     driver kills the process otherwise: a hang is a failure, no timing assertion) with exit 0
     and the summary line, or exit 1 and exactly one line `rotor-dynamics-eval: error: ...` that
     is not an internal ("unexpected") error. Not vacuous: messages were skipped and counted, and
-    bad stamps were refused, in some of the runs."""
+    bad stamps were refused, in some of the runs.
+    """
     rng = random.Random(16)
     clean = stream(kinds=("odom", "imu", "controls"), hz=50)
     write(tmp_path / "warm", clean)

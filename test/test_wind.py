@@ -51,8 +51,10 @@ def fly(
     odom_frames=("odom", "base_link"),
     extra=None,
 ):
-    """A pipeline with steady odometry (orientation q, body velocity v_body) and collective, and
-    optionally one wind message at the start; returns the outputs of every instant."""
+    """Fly a pipeline with steady odometry and collective; return the outputs of every instant.
+
+    Steady odometry: orientation q, body velocity v_body; optionally one wind message at the start.
+    """
     pl = Pipeline({**PARAMS, **(params or {})})
     n = int(seconds * RATE)
     for i in range(n + 1):
@@ -96,7 +98,9 @@ ATTITUDES = [quat(0.7), quat(2.9, pitch=-0.1, roll=0.05)]
     ids=["heading 0.7", "heading 2.9 pitched rolled", "heading 2.9 cw rotor"],
 )
 def test_hover_in_a_headwind_equals_forward_flight_in_still_air(q, direction):
-    """Truth: Galilean invariance (module docstring). Hover (zero ground speed) in a 20 m/s
+    """Check that hover in a headwind equals forward flight in still air.
+
+    Truth: Galilean invariance (module docstring). Hover (zero ground speed) in a 20 m/s
     headwind, the wind stated (a) in the world frame (odometry header.frame_id) at two headings,
     the second with pitch and roll, (b) with an empty frame_id (world), (c) in the body frame
     (child_frame_id), (d) as the `wind_velocity` parameter, equals forward flight at 20 m/s in
@@ -104,7 +108,8 @@ def test_hover_in_a_headwind_equals_forward_flight_in_still_air(q, direction):
     velocity, not as a rate): loads, blade angles and rates, inflow, to 1e-9 of each
     quantity's peak (only the rounding of the world -> body rotation, ~1e-15, differs). The
     still-air hover and the backward flight differ by far more (a wind ignored, or added with the
-    wrong sign, fails)."""
+    wrong sign, fails).
+    """
     rot = {"rotation_direction": direction}
     _, forward = fly(q, (W, 0.0, 0.0), params=rot)
     w_world = headwind_world(q)
@@ -124,8 +129,11 @@ def test_hover_in_a_headwind_equals_forward_flight_in_still_air(q, direction):
 
 
 def test_world_to_body_rows_is_the_transpose_of_the_attitude_matrix():
-    """Truth: R(q)ᵀ from `quat_to_matrix` (itself tested against the gravity formula of eq. 42),
-    row by row, for random non-normalised quaternions made unit, to 1e-14."""
+    """Check that world_to_body_rows is the transpose of the attitude matrix.
+
+    Truth: R(q)ᵀ from `quat_to_matrix` (itself tested against the gravity formula of eq. 42),
+    row by row, for random non-normalised quaternions made unit, to 1e-14.
+    """
     rng = np.random.default_rng(5)
     q = rng.normal(size=(20, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -136,10 +144,13 @@ def test_world_to_body_rows_is_the_transpose_of_the_attitude_matrix():
 
 
 def test_nan_wind_is_dropped_and_unknown_frame_refused():
-    """A NaN component drops the message (counted in dropped['wind']), a frame that is neither
+    """Check that NaN wind is dropped and an unknown frame refused.
+
+    A NaN component drops the message (counted in dropped['wind']), a frame that is neither
     odometry frame is refused (counted in wind_refused_frame, with the frame's name); both leave
     the outputs bit-identical to a run without them (the parameter's still air holds). Truth:
-    the run without the messages."""
+    the run without the messages.
+    """
     q = ATTITUDES[0]
 
     def bad(pl, i, t):
@@ -157,10 +168,13 @@ def test_nan_wind_is_dropped_and_unknown_frame_refused():
 
 
 def test_wind_before_the_odometry_waits_for_its_frame_ids():
-    """A wind message in a named frame that comes before any odometry cannot be resolved yet: it
+    """Check that wind before the odometry waits for its frame ids.
+
+    A wind message in a named frame that comes before any odometry cannot be resolved yet: it
     waits and is resolved by the first odometry's frame ids: accepted when it names the world
     frame (then the same outputs as a world wind sent after the odometry: truth), refused when it
-    names a third frame."""
+    names a third frame.
+    """
     q = ATTITUDES[1]
     w_world = headwind_world(q)
     pl = Pipeline(PARAMS)
@@ -175,9 +189,12 @@ def test_wind_before_the_odometry_waits_for_its_frame_ids():
 
 
 def test_stale_wind_is_held_and_its_age_reported():
-    """After its last message the wind is held (not faded to the parameter), however old: the
+    """Check that stale wind is held and its age reported.
+
+    After its last message the wind is held (not faded to the parameter), however old: the
     kernel's U_WIND long after equals the message's body-frame wind (truth: the message, through
-    R(q)ᵀ); input_ages reports its age."""
+    R(q)ᵀ); input_ages reports its age.
+    """
     from rotor_dynamics.core import kernel
 
     q = ATTITUDES[1]
@@ -195,9 +212,12 @@ def test_stale_wind_is_held_and_its_age_reported():
 
 
 def test_batched_wind_and_odometry_frames_equal_one_by_one():
-    """The evaluator's batched path: add_many('odom', ..., frame_id=, child_frame_id=) and
+    """Check that batched wind and odometry frames equal one by one.
+
+    The evaluator's batched path: add_many('odom', ..., frame_id=, child_frame_id=) and
     add_many('wind', ..., frame_id=[per message]) leave the pipeline exactly as one by one:
-    the same wind samples, refusals and kernel input rows."""
+    the same wind samples, refusals and kernel input rows.
+    """
     rng = np.random.default_rng(2)
     n = 40
     t = np.arange(n, dtype=np.int64) * (NS // 50)
@@ -230,11 +250,14 @@ def test_batched_wind_and_odometry_frames_equal_one_by_one():
 
 
 def test_a_late_wind_message_is_inserted_without_restarting_the_time_base():
-    """A wind estimate may arrive after outputs past its stamp (it does not hold back the node's
+    """Check that a late wind message is inserted without restarting the time base.
+
+    A wind estimate may arrive after outputs past its stamp (it does not hold back the node's
     input trigger): stamped 0.1 s before the last output it is inserted in its place, the other
     inputs are kept and no time jump is counted (the 1 ms rewind rule of the motion inputs would
     have forgotten every input). From the next instant on it acts: the interval's rows see the
-    held wind (truth: the message, rotated by R(q)ᵀ)."""
+    held wind (truth: the message, rotated by R(q)ᵀ).
+    """
     from rotor_dynamics.core import kernel
 
     q = ATTITUDES[0]

@@ -1,5 +1,6 @@
-"""Independent sympy oracle for the aerodynamic generalized forces, the pitch schedule and the
-Newton-Euler hub loads of NASA TM-100023 (R.T.N. Chen 1987).
+"""Independent sympy oracle for the aerodynamic generalized forces of NASA TM-100023.
+
+Also the pitch schedule and the Newton-Euler hub loads (R.T.N. Chen 1987).
 
 Everything geometric comes from the seed's position vectors (eqs. 2, 14, 19 and 44, as
 transcribed in test/oracles/lagrange.py) by symbolic differentiation; nothing is taken from
@@ -123,7 +124,7 @@ def pitch(controls, rates, accels, psi, Omega, Omega_d, beta, zeta, beta_d, zeta
 
 
 def _total_jacobians(seq, Jraw, K1, K2):
-    """d r/d beta, d r/d zeta on the pitch link: J_q + (d theta/d q) J_theta (F-P-L only)."""
+    """Return d r/d beta, d r/d zeta on the pitch link: J_q + (d theta/d q) J_theta (F-P-L)."""
     Jb, Jz, Jt = (np.array(Jraw[i]) for i in range(3))
     if seq == "FPL":
         return Jb - K1 * Jt, Jz - K2 * Jt

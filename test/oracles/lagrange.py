@@ -1,4 +1,6 @@
-"""Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023
+"""Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023.
+
+Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023
 (R.T.N. Chen 1987), derived only from the seed document's kinematics:
 
 * position vectors of a blade element in the hub-body frame (x fwd, y right, z down)
@@ -139,7 +141,7 @@ def position_inner(seq):
 
 
 def _affine_split(r):
-    """r = h + rho*u exactly (checked)."""
+    """Split r = h + rho*u exactly (checked)."""
     h = r.subs(rho, 0)
     u = sp.Matrix([sp.diff(c, rho) for c in r])
     assert all(sp.simplify(sp.expand(c)) == 0 for c in (r - h - rho * u)), "r not affine in rho"
@@ -172,12 +174,13 @@ def _num_args(p, s, theta_dd=0.0):
     wd = tuple(s.get("w_d", (0.0, 0.0, 0.0)))
     l = tuple(s.get("l", (0.0, 0.0, 0.0)))
     g = tuple(s.get("g", (0.0, 0.0, 0.0)))
-    return (float(s["beta"]), float(s["zeta"]), float(s.get("beta_d", 0.0)), float(s.get("zeta_d", 0.0)),
-            float(s.get("psi", 0.0)), float(s["Omega"]), float(s.get("Omega_d", 0.0)),
-            float(s.get("theta", 0.0)), float(s.get("theta_d", 0.0)), float(theta_dd),
-            *map(float, v), *map(float, a), *map(float, w), *map(float, wd), *map(float, l), *map(float, g),
-            float(p["e"]), float(p.get("de", 0.0)), float(p["m"]), float(p["M"]), float(p["I"]),
-            float(p.get("m_de", 0.0)), float(p.get("M_de", 0.0)), float(p.get("I_de", 0.0)))
+    return (float(s["beta"]), float(s["zeta"]), float(s.get("beta_d", 0.0)),
+            float(s.get("zeta_d", 0.0)), float(s.get("psi", 0.0)), float(s["Omega"]),
+            float(s.get("Omega_d", 0.0)), float(s.get("theta", 0.0)), float(s.get("theta_d", 0.0)),
+            float(theta_dd), *map(float, v), *map(float, a), *map(float, w), *map(float, wd),
+            *map(float, l), *map(float, g), float(p["e"]), float(p.get("de", 0.0)), float(p["m"]),
+            float(p["M"]), float(p["I"]), float(p.get("m_de", 0.0)), float(p.get("M_de", 0.0)),
+            float(p.get("I_de", 0.0)))
 
 
 DERIVATION_TIMES: dict[str, float] = {}
@@ -254,8 +257,10 @@ def generalized_gravity(sequence, p, s):
 
 
 def _springs(p, s):
-    Qb = -float(p.get("K_beta", 0.0)) * s["beta"] - float(p.get("C_beta", 0.0)) * s.get("beta_d", 0.0)
-    Qz = -float(p.get("K_zeta", 0.0)) * s["zeta"] - float(p.get("C_zeta", 0.0)) * s.get("zeta_d", 0.0)
+    Qb = -float(p.get("K_beta", 0.0)) * s["beta"] - float(p.get("C_beta", 0.0)) * s.get("beta_d",
+                                                                                        0.0)
+    Qz = -float(p.get("K_zeta", 0.0)) * s["zeta"] - float(p.get("C_zeta", 0.0)) * s.get("zeta_d",
+                                                                                        0.0)
     qe = s.get("Q_extra", (0.0, 0.0))
     return Qb + float(qe[0]), Qz + float(qe[1])
 
@@ -313,7 +318,8 @@ def kinetic_energy(sequence, p, s):
 def positions(sequence, p, s, rho_value, segment="outer"):
     """Hub-body position of the element at span coordinate rho_value.
 
-    segment 'outer': rho from the outer hinge; 'inner': rho from the inner hinge."""
+    segment 'outer': rho from the outer hinge; 'inner': rho from the inner hinge.
+    """
     d = _derive(_seq(sequence))
     k = {"outer": 0, "inner": 1}[segment]
     return np.array(d["pos"][k](*_num_args(p, s), float(rho_value)), dtype=float)
