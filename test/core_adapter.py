@@ -14,7 +14,10 @@ def core_accelerations(seq, p, s):
     motion = Motion(velocity=np.array(s["v"], float), acceleration=np.array(s["a"], float),
                     omega=np.array(s["w"], float), omega_dot=np.array(s["w_d"], float),
                     gravity=np.array(s["g"], float), hub_offset=np.array(s["l"], float))
-    one = lambda x: np.array([float(x)])
+
+    def one(x):
+        return np.array([float(x)])
+
     fpl = seq == "FPL"
     sysm = assemble(seq, props, HingeRestraints(p["K_beta"], p["K_zeta"], p["C_beta"],
                                                 p["C_zeta"]), motion, one(s["psi"]), s["Omega"],
@@ -29,8 +32,13 @@ def core_accelerations(seq, p, s):
 
 def random_case(rng, seq, big=True):
     """Return a random state with every input non-zero and large angles."""
-    u = lambda a, b: float(rng.uniform(a, b))
-    vec = lambda s: [u(-s, s) for _ in range(3)]
+
+    def u(a, b):
+        return float(rng.uniform(a, b))
+
+    def vec(s):
+        return [u(-s, s) for _ in range(3)]
+
     p = dict(e=u(0.1, 0.6), de=u(0.05, 0.4), m=u(50, 120), K_beta=u(0, 5e4), K_zeta=u(0, 5e4),
              C_beta=u(0, 3e3), C_zeta=u(0, 3e3))
     L = u(5, 9)

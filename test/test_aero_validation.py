@@ -168,7 +168,10 @@ def linear_periodic(mu, th0, thtw, th1c, th1s, lam, pb, qb, reverse_weight=1.0):
                 + 2 * (pb * math.cos(psi) - qb * math.sin(psi))]
 
     T = 2 * math.pi
-    flow = lambda z0: solve_ivp(f, (0, T), z0, rtol=1e-11, atol=1e-13, method="DOP853").y[:, -1]
+
+    def flow(z0):
+        return solve_ivp(f, (0, T), z0, rtol=1e-11, atol=1e-13, method="DOP853").y[:, -1]
+
     zp = flow([0.0, 0.0])
     Phi = np.column_stack([flow([1.0, 0.0]) - zp, flow([0.0, 1.0]) - zp])
     z0 = np.linalg.solve(np.eye(2) - Phi, zp)
@@ -225,7 +228,10 @@ def march(rotor, u, y, revs):
     """
     dt = rotor.time_step(u.rotor_speed)
     n = int(round(2 * math.pi / (u.rotor_speed * dt)))
-    fn = lambda t: u
+
+    def fn(t):
+        return u
+
     for i in range(int(round(revs * n))):
         y = rotor.step(y, i * dt, dt, fn)
     return y, n
@@ -234,7 +240,10 @@ def march(rotor, u, y, revs):
 def last_revolution(rotor, u, y, n, end_state=False):
     """Sample one more revolution: ψ, β of blade 1, the Evaluation and HubLoads at each step."""
     dt = rotor.time_step(u.rotor_speed)
-    fn = lambda t: u
+
+    def fn(t):
+        return u
+
     out = []
     for i in range(n):
         ev = rotor.evaluate(y, u)
@@ -611,7 +620,10 @@ def pitt_peters_run(mu):
     y, n = march(rotor, u, y, 4)
     prev, y = last_revolution(rotor, u, y, n, end_state=True)
     samples = last_revolution(rotor, u, y, n)
-    mean_lam = lambda ss: np.mean([s[2][4 * rotor.N + 1:] for s in ss], axis=0)
+
+    def mean_lam(ss):
+        return np.mean([s[2][4 * rotor.N + 1:] for s in ss], axis=0)
+
     coeffs = np.mean([s[3].coeffs for s in samples], axis=0)
     return lam_f, mean_lam(samples), coeffs, mean_lam(prev)
 
@@ -777,8 +789,12 @@ def blade_geometry(seq, e, de, psi, beta, zeta, theta_bearing):
 
 
 def _random_case(rng, seq):
-    u_ = lambda a, b: float(rng.uniform(a, b))
-    vec = lambda s: rng.uniform(-s, s, 3)
+    def u_(a, b):
+        return float(rng.uniform(a, b))
+
+    def vec(s):
+        return rng.uniform(-s, s, 3)
+
     p = params(u_(0.02, 0.08), N=3, hinge_sequence=seq, hinge_separation=u_(0.1, 0.5),
                num_elements=7, inflow_model=["prescribed", "uniform",
                                              "pitt_peters"][int(rng.integers(3))],
@@ -837,7 +853,7 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
         ctl = np.array([u.collective, u.lateral_cyclic, u.longitudinal_cyclic])
         Om, Omd = u.rotor_speed, u.rotor_accel
         mo = u.motion
-        l = rotor.hub_offset
+        hub_offset = rotor.hub_offset
 
         def geom(k, t):
             psi = psi0 + rotor.blade_offsets[k] + Om * t + 0.5 * Omd * t * t
@@ -874,7 +890,7 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
                     dm = pts[0][seg][i][1]
                     rd = (r[-2] - 8 * r[-1] + 8 * r[1] - r[2]) / (12 * h)
                     rdd = (-r[-2] + 16 * r[-1] - 30 * r[0] + 16 * r[1] - r[2]) / (12 * h * h)
-                    arm = l + r[0]
+                    arm = hub_offset + r[0]
                     acc = mo.acceleration + np.cross(mo.omega_dot,
                                                      arm) + np.cross(mo.omega,
                                                                      np.cross(mo.omega, arm)) \

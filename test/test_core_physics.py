@@ -270,7 +270,10 @@ def test_jacobi_integral_fine_step(seq):
 def _integrate(rotor, u, y, azimuth_step, T):
     n = int(round(T * OMEGA / azimuth_step))
     dt = T / n
-    inputs = lambda t: u
+
+    def inputs(t):
+        return u
+
     for k in range(n):
         y = rotor.step(y, k * dt, dt, inputs)
     return y
@@ -395,7 +398,10 @@ def test_flap_frequency_time_domain():
     y = rotor.initial_state()
     y[0] = 0.01
     dt = rotor.time_step(OMEGA)
-    inputs = lambda t: u
+
+    def inputs(t):
+        return u
+
     t, prev, crossings = 0.0, y[0], []
     while len(crossings) < 9:  # 9 crossings of one sign pattern = 4 full periods
         y = rotor.step(y, t, dt, inputs)
@@ -493,7 +499,9 @@ def test_piecewise_linear_mass_table_is_integrated_exactly():
     p = validate(dict(radius=R, hinge_offset=e, hinge_separation=de, mass_radii=radii,
                       mass_per_length=mpl))
     P = blade_properties(p)
-    f = lambda r: np.interp(r, radii, mpl, left=0.0, right=0.0)
+
+    def f(r):
+        return np.interp(r, radii, mpl, left=0.0, right=0.0)
 
     def moments(a, b, origin):
         pts = [x for x in radii if a < x < b]

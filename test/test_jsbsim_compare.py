@@ -114,7 +114,10 @@ def jsb_trim(fdm, V, x0):
             J[:, j] = (jsb_accelerations(fdm, V, xp) - r) / 1e-5
         x = x + np.clip(np.linalg.solve(J, -r), -0.05, 0.05)
     r = jsb_accelerations(fdm, V, x)
-    g = lambda k: fdm[E + k]
+
+    def g(k):
+        return fdm[E + k]
+
     return dict(x=x, residual=r, theta0=x[0], B=x[1], A=x[2],
                 mu=g("advance-ratio"), lam=g("inflow-ratio"), nu=g("induced-inflow-ratio"),
                 CT=g("thrust-coefficient"), a0=g("a0-rad"), a1s=g("a1-rad"), b1s=g("b1-rad"),
@@ -176,8 +179,8 @@ def reverse_flow_table(path, bailey):
         cl = cl * np.sign(np.cos(np.radians(al)))
     with open(path, "w") as f:
         f.write("alpha_deg,cl,cd\n")
-        for a, l in zip(al, cl):
-            f.write(f"{a:g},{l:.12g},0\n")
+        for a, c_l in zip(al, cl):
+            f.write(f"{a:g},{c_l:.12g},0\n")
     return str(path)
 
 

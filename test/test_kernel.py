@@ -16,7 +16,9 @@ pytestmark = required_deps.skip_unless("numba kernel")   # only under ROTOR_DYNA
 
 
 def _inputs(rng):
-    v = lambda s: rng.uniform(-s, s, 3)
+    def v(s):
+        return rng.uniform(-s, s, 3)
+
     return RotorInputs(motion=Motion(velocity=v(40), acceleration=v(5), omega=v(0.5),
                                      omega_dot=v(1), gravity=v(9.8)),
                        rotor_speed=27.0 + rng.uniform(-2, 2), rotor_accel=rng.uniform(-3, 3),

@@ -64,7 +64,10 @@ def test_hover_flap_frequency_coincident_hinges(seq):
     p = dict(BASE_P, de=0.0, m_de=0.0, M_de=0.0, I_de=0.0)
     Om = 27.0
     h = 1e-6
-    f = lambda bb: beta_dd_lag_locked(seq, p, hover_state(beta=bb, Omega=Om, theta=0.2))
+
+    def f(bb):
+        return beta_dd_lag_locked(seq, p, hover_state(beta=bb, Omega=Om, theta=0.2))
+
     slope = (f(h) - f(-h)) / (2 * h)
     nu2 = 1.0 + p["e"] * p["M"] / p["I"]
     assert abs(f(0.0)) < 1e-12
@@ -82,9 +85,12 @@ def test_hover_flap_frequency_separated_hinges(seq):
     p = dict(BASE_P)
     Om = 25.0
     h = 1e-6
-    f = lambda bb: beta_dd_lag_locked(seq, p, hover_state(beta=bb, Omega=Om, theta=-0.15))
+
+    def f(bb):
+        return beta_dd_lag_locked(seq, p, hover_state(beta=bb, Omega=Om, theta=-0.15))
+
     slope = (f(h) - f(-h)) / (2 * h)
-    e, de, m, M, I = (p[k] for k in ("e", "de", "m", "M", "I"))
+    e, de, m, M, I = (p[k] for k in ("e", "de", "m", "M", "I"))  # noqa: E741 (the seed's I)
     if seq == "LFP":
         nu2 = 1.0 + (e + de) * M / I
     else:
@@ -123,7 +129,7 @@ def test_eq37_all_sequences_agree_without_lag(k):
     rng = np.random.default_rng(100 + k)
     s = random_motion_state(rng, zeta=0.0, zeta_d=0.0)
     p = dict(BASE_P)
-    e, de, m, M, I = (p[k_] for k_ in ("e", "de", "m", "M", "I"))
+    e, de, m, M, I = (p[k_] for k_ in ("e", "de", "m", "M", "I"))  # noqa: E741 (the seed's I)
     # (a) LFP with hinge separation == a blade flapping about a hinge at e + de;
     #     LFP's inboard segment does not enter the flap equation (appendix A)
     b_lfp = beta_dd_lag_locked("LFP", p, s)

@@ -225,7 +225,10 @@ def test_kernel_matches_numpy_with_restraints(sequence):
         y[: 2 * N] = rng.uniform(-0.3, 0.3, 2 * N)
         y[2 * N : 4 * N] = rng.uniform(-2.5, 2.5, 2 * N)
         y[4 * N] = rng.uniform(0, 6.28)
-        v = lambda s: rng.uniform(-s, s, 3)
+
+        def v(s):
+            return rng.uniform(-s, s, 3)
+
         u = RotorInputs(
             motion=Motion(
                 velocity=v(30), acceleration=v(5), omega=v(0.5), omega_dot=v(1), gravity=v(9.8)

@@ -185,7 +185,10 @@ def test_kernel_matches_numpy_free_rotor_speed(sequence):
         y[2 * N : 4 * N] = rng.uniform(-2, 2, 2 * N)
         y[4 * N] = rng.uniform(0, 6.28)
         y[4 * N + 4] = rng.uniform(20, 30)
-        vv = lambda s: rng.uniform(-s, s, 3)
+
+        def vv(s):
+            return rng.uniform(-s, s, 3)
+
         u = RotorInputs(
             motion=Motion(
                 velocity=vv(30),

@@ -61,7 +61,7 @@ Pd, Qd, Rd = sp.symbols("p_d q_d r_d", real=True)
 lx, ly, lz = sp.symbols("l_x l_y l_z", real=True)
 gx, gy, gz = sp.symbols("g_x g_y g_z", real=True)
 e, de = sp.symbols("e Delta_e", real=True)
-m, M, I = sp.symbols("m M I", real=True)
+m, M, I = sp.symbols("m M I", real=True)  # noqa: E741 (the seed's I)
 m_de, M_de, I_de = sp.symbols("m_de M_de I_de", real=True)
 rho = sp.symbols("rho", real=True)
 
@@ -172,15 +172,15 @@ def _num_args(p, s, theta_dd=0.0):
     a = tuple(s.get("a", (0.0, 0.0, 0.0)))
     w = tuple(s.get("w", (0.0, 0.0, 0.0)))
     wd = tuple(s.get("w_d", (0.0, 0.0, 0.0)))
-    l = tuple(s.get("l", (0.0, 0.0, 0.0)))
+    hub_offset = tuple(s.get("l", (0.0, 0.0, 0.0)))
     g = tuple(s.get("g", (0.0, 0.0, 0.0)))
     return (float(s["beta"]), float(s["zeta"]), float(s.get("beta_d", 0.0)),
             float(s.get("zeta_d", 0.0)), float(s.get("psi", 0.0)), float(s["Omega"]),
             float(s.get("Omega_d", 0.0)), float(s.get("theta", 0.0)), float(s.get("theta_d", 0.0)),
             float(theta_dd), *map(float, v), *map(float, a), *map(float, w), *map(float, wd),
-            *map(float, l), *map(float, g), float(p["e"]), float(p.get("de", 0.0)), float(p["m"]),
-            float(p["M"]), float(p["I"]), float(p.get("m_de", 0.0)), float(p.get("M_de", 0.0)),
-            float(p.get("I_de", 0.0)))
+            *map(float, hub_offset), *map(float, g), float(p["e"]), float(p.get("de", 0.0)),
+            float(p["m"]), float(p["M"]), float(p["I"]), float(p.get("m_de", 0.0)),
+            float(p.get("M_de", 0.0)), float(p.get("I_de", 0.0)))
 
 
 DERIVATION_TIMES: dict[str, float] = {}
