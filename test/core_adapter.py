@@ -19,8 +19,9 @@ def core_accelerations(seq, p, s):
         return np.array([float(x)])
 
     fpl = seq == "FPL"
-    sysm = assemble(seq, props, HingeRestraints(p["K_beta"], p["K_zeta"], p["C_beta"],
-                                                p["C_zeta"]), motion, one(s["psi"]), s["Omega"],
+    sysm = assemble(seq, props,
+                    HingeRestraints(p["K_beta"], p["K_zeta"], p["C_beta"], p["C_zeta"]), motion,
+                    one(s["psi"]), s["Omega"],
                     s["Omega_d"], one(s["beta"]), one(s["zeta"]), one(s["beta_d"]),
                     one(s["zeta_d"]), one(s["theta"]) if fpl else None,
                     one(s["theta_d"]) if fpl else None, one(s["theta_dd_c"]) if fpl else None,

@@ -502,9 +502,8 @@ def test_rate_induced_flapping(ebar, spring):
     assert abs(h[0]) < 1e-3 * amp
     if ebar == 0.0:  # the textbook forms
         gam = gamma(0.0)
-        assert abs(b1c - (16 * qbar / gam - pbar)) < 1e-12 and abs(b1s
-                                                                   - (qbar
-                                                                      + 16 * pbar / gam)) < 1e-12
+        assert (abs(b1c - (16 * qbar / gam - pbar)) < 1e-12
+                and abs(b1s - (qbar + 16 * pbar / gam)) < 1e-12)
 
 
 # =============================================================================================
@@ -796,8 +795,8 @@ def _random_case(rng, seq):
         return rng.uniform(-s, s, 3)
 
     p = params(u_(0.02, 0.08), N=3, hinge_sequence=seq, hinge_separation=u_(0.1, 0.5),
-               num_elements=7, inflow_model=["prescribed", "uniform",
-                                             "pitt_peters"][int(rng.integers(3))],
+               num_elements=7,
+               inflow_model=["prescribed", "uniform", "pitt_peters"][int(rng.integers(3))],
                drag_coefficients=[0.008, 0.01, 0.4], twist=-0.2, flap_spring=u_(0, 5e4),
                lag_spring=u_(1e4, 5e5), flap_damper=u_(0, 3e3), lag_damper=u_(0, 3e3),
                pitch_flap_coupling=u_(-0.3, 0.3), pitch_lag_coupling=u_(-0.3, 0.3),
@@ -891,9 +890,8 @@ def test_hinge_moments_and_hub_loads_newton_euler(seq):
                     rd = (r[-2] - 8 * r[-1] + 8 * r[1] - r[2]) / (12 * h)
                     rdd = (-r[-2] + 16 * r[-1] - 30 * r[0] + 16 * r[1] - r[2]) / (12 * h * h)
                     arm = hub_offset + r[0]
-                    acc = mo.acceleration + np.cross(mo.omega_dot,
-                                                     arm) + np.cross(mo.omega,
-                                                                     np.cross(mo.omega, arm)) \
+                    acc = mo.acceleration + np.cross(mo.omega_dot, arm) \
+                        + np.cross(mo.omega, np.cross(mo.omega, arm)) \
                         + 2 * np.cross(mo.omega, rd) + rdd
                     out.append((r[0], dm * (mo.gravity - acc)))
                 return out
@@ -974,8 +972,8 @@ def test_builtin_slope_equals_lift_curve_slope():
     # attached flow, up to the stall angle: exactly c_l = a α and c_d = d0 + d2 α²
     al = np.radians([2.0, 4.0, -4.0, 8.0, -11.9, 12.0])
     cl, cd = af.coefficients(al, np.zeros(al.size))
-    assert np.allclose(cl, 5.73 * al, rtol=1e-12) and np.allclose(cd, 0.008 + 0.4 * al**2,
-                                                                  rtol=1e-12)
+    assert (np.allclose(cl, 5.73 * al, rtol=1e-12)
+            and np.allclose(cd, 0.008 + 0.4 * al**2, rtol=1e-12))
     # and it stalls: past 12° + 4° only the flat plate remains, c_l = sin 2α
     al = np.radians([16.5, 40.0, -70.0])
     cl, _ = af.coefficients(al, np.zeros(al.size))
@@ -995,8 +993,8 @@ def test_table_reproduces_its_points():
     assert np.allclose(cl[inner], cl_ref[inner],
                        atol=1e-12) and np.allclose(cd[inner], cd_ref[inner], atol=1e-12)
     ends = ~inner
-    assert np.allclose(cl_ref[ends], cl_ref[ends][0]) and np.allclose(cd_ref[ends],
-                                                                      cd_ref[ends][0])
+    assert (np.allclose(cl_ref[ends], cl_ref[ends][0])
+            and np.allclose(cd_ref[ends], cd_ref[ends][0]))
     assert np.allclose(cl[ends], cl_ref[ends][0], atol=1e-12)
     # midpoints: linear interpolation
     mid = 0.5 * (a[1:] + a[:-1])

@@ -61,8 +61,8 @@ def test_install_layout(workspace):
         path = inst / "lib" / "rotor_dynamics" / script
         assert path.is_file() and os.access(path, os.X_OK), script
     shipped = sorted(p.name for p in (ROOT / "config").glob("*.yaml"))
-    assert shipped and sorted(p.name for p in (inst / "share" / "rotor_dynamics"
-                                               / "config").glob("*.yaml")) == shipped
+    assert shipped and sorted(
+        p.name for p in (inst / "share" / "rotor_dynamics" / "config").glob("*.yaml")) == shipped
 
 
 def _sourced_env(workspace) -> dict:
@@ -81,9 +81,9 @@ def test_installed_package_is_the_one_imported(workspace):
             "from ament_index_python.packages import get_package_share_directory as g;"
             "from rotor_dynamics.config import config_dir; print(n.__file__); "
             "print(g('rotor_dynamics')); print(config_dir())")
+    # cwd not the source tree: "" on sys.path would import it
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         timeout=60,
-                         cwd=workspace)   # not the source tree: "" on sys.path would import it
+                         timeout=60, cwd=workspace)
     assert res.returncode == 0, res.stderr
     node_file, share, cfg = res.stdout.split()
     inst = str(workspace / "install" / "rotor_dynamics")

@@ -97,9 +97,8 @@ def test_atan_within_two_ulp_of_libm():
                         np.nextafter(2.41421356237309504880, [0.0, 5.0]), [0.0, np.inf, -np.inf]])
     got = np.array([kernel._atan(v) for v in x.tolist()])
     want = np.arctan(x)
-    assert np.all(np.abs(got - want) <= 2
-                  * np.spacing(np.abs(want))), np.max(np.abs(got - want)
-                                                      / np.spacing(np.abs(want)))
+    assert np.all(np.abs(got - want) <= 2 * np.spacing(np.abs(want))), \
+        np.max(np.abs(got - want) / np.spacing(np.abs(want)))
     assert np.isnan(kernel._atan(np.nan))
 
 
@@ -124,9 +123,8 @@ def test_kernel_matches_reference_through_stall_and_reverse_flow():
     ev = rotor.evaluate(y, u)
     a = np.abs(np.angle(np.exp(1j * ev.alpha)))            # |α| wrapped to [0, π]
     stall, blend = np.radians(12.0), np.radians(4.0)
-    assert np.any(a < stall) and np.any((a > stall)
-                                        & (a < stall + blend)) and np.any((a > stall + blend)
-                                                                          & (a < np.pi / 2))
+    assert (np.any(a < stall) and np.any((a > stall) & (a < stall + blend))
+            and np.any((a > stall + blend) & (a < np.pi / 2)))
     assert np.any(a > np.pi / 2), "no reverse-flow element"
     ref = rotor.derivatives(y, u)
     dy, out, _ = rotor.fast_evaluate(y, rotor.input_vector(u))

@@ -39,8 +39,8 @@ def test_launch_file_names_only_what_exists(name):
     tree = ast.parse(source, filename=name)
     compile(tree, name, "exec")
     strings = _strings(tree)
-    assert "generate_launch_description" in {n.name
-                                             for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in {n.name for n in tree.body
+                                             if isinstance(n, ast.FunctionDef)}
     scripts = _console_scripts()
     ours = {s for s in strings if s.startswith("rotor_dynamics_")
             or s.startswith("rotor-dynamics-")}

@@ -346,8 +346,8 @@ class Rotor:
         fpl = self.sequence == "FPL"
         vpo = p["lag_hinge_pitch_offset"]
         motion = replace(u.motion, hub_offset=self.hub_offset)
-        sysm = assemble(self.sequence, self.props, self.restraints, motion, psi_k, u.rotor_speed,
-                        u.rotor_accel,
+        sysm = assemble(self.sequence, self.props, self.restraints, motion, psi_k,
+                        u.rotor_speed, u.rotor_accel,
                         beta, zeta, beta_d, zeta_d,
                         theta - vpo if fpl else None, theta_d if fpl else None,
                         theta_dd_c if fpl else None,

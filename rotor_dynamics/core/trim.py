@@ -287,8 +287,7 @@ class _Model:
         beta, zeta = ys[:, :N], ys[:, N:2 * N]
         psi_k = ys[:, 4 * N][:, None] + self.rotor.blade_offsets[None, :]
         stats = dict(force=F / n, moment=M / n, aero_force=Fa / n, thrust=thrust / n,
-                     torque=torque / n,
-                     coning=float(beta.mean()),
+                     torque=torque / n, coning=float(beta.mean()),
                      a1=float(-2.0 * (beta * np.cos(psi_k)).mean()),
                      b1=float(-2.0 * (beta * np.sin(psi_k)).mean()),
                      mean_lag=float(zeta.mean()), inflow=ys[:, 4 * N + 1:].mean(0), samples=ys)

@@ -257,10 +257,10 @@ def generalized_gravity(sequence, p, s):
 
 
 def _springs(p, s):
-    Qb = -float(p.get("K_beta", 0.0)) * s["beta"] - float(p.get("C_beta", 0.0)) * s.get("beta_d",
-                                                                                        0.0)
-    Qz = -float(p.get("K_zeta", 0.0)) * s["zeta"] - float(p.get("C_zeta", 0.0)) * s.get("zeta_d",
-                                                                                        0.0)
+    Qb = (-float(p.get("K_beta", 0.0)) * s["beta"]
+          - float(p.get("C_beta", 0.0)) * s.get("beta_d", 0.0))
+    Qz = (-float(p.get("K_zeta", 0.0)) * s["zeta"]
+          - float(p.get("C_zeta", 0.0)) * s.get("zeta_d", 0.0))
     qe = s.get("Q_extra", (0.0, 0.0))
     return Qb + float(qe[0]), Qz + float(qe[1])
 
