@@ -225,7 +225,10 @@ def test_kernel_matches_numpy_with_restraints(sequence):
         y[: 2 * N] = rng.uniform(-0.3, 0.3, 2 * N)
         y[2 * N : 4 * N] = rng.uniform(-2.5, 2.5, 2 * N)
         y[4 * N] = rng.uniform(0, 6.28)
-        v = lambda s: rng.uniform(-s, s, 3)
+
+        def v(s):
+            return rng.uniform(-s, s, 3)
+
         u = RotorInputs(
             motion=Motion(
                 velocity=v(30), acceleration=v(5), omega=v(0.5), omega_dot=v(1), gravity=v(9.8)
@@ -256,7 +259,9 @@ def test_kernel_matches_numpy_with_restraints(sequence):
     ],
 )
 def test_schema_refuses_meaningless_restraints(values):
-    """Two stop angles, crossed stops, mismatched or non-monotonic tables, a moment at zero rate
+    """Check that the schema refuses meaningless restraints.
+
+    Two stop angles, crossed stops, mismatched or non-monotonic tables, a moment at zero rate
     (not odd), a negative (energy-producing) damper moment, a negative stiffness.
     """
     with pytest.raises(ParameterError):

@@ -1,4 +1,6 @@
-"""Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023
+"""Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023.
+
+Independent symbolic Lagrange oracle for the flap-lag equations of NASA TM-100023
 (R.T.N. Chen 1987), derived only from the seed document's kinematics:
 
 * position vectors of a blade element in the hub-body frame (x fwd, y right, z down)
@@ -59,7 +61,7 @@ Pd, Qd, Rd = sp.symbols("p_d q_d r_d", real=True)
 lx, ly, lz = sp.symbols("l_x l_y l_z", real=True)
 gx, gy, gz = sp.symbols("g_x g_y g_z", real=True)
 e, de = sp.symbols("e Delta_e", real=True)
-m, M, I = sp.symbols("m M I", real=True)
+m, M, I = sp.symbols("m M I", real=True)  # noqa: E741 (the seed's I)
 m_de, M_de, I_de = sp.symbols("m_de M_de I_de", real=True)
 rho = sp.symbols("rho", real=True)
 
@@ -139,7 +141,7 @@ def position_inner(seq):
 
 
 def _affine_split(r):
-    """r = h + rho*u exactly (checked)."""
+    """Split r = h + rho*u exactly (checked)."""
     h = r.subs(rho, 0)
     u = sp.Matrix([sp.diff(c, rho) for c in r])
     assert all(sp.simplify(sp.expand(c)) == 0 for c in (r - h - rho * u)), "r not affine in rho"
@@ -170,14 +172,15 @@ def _num_args(p, s, theta_dd=0.0):
     a = tuple(s.get("a", (0.0, 0.0, 0.0)))
     w = tuple(s.get("w", (0.0, 0.0, 0.0)))
     wd = tuple(s.get("w_d", (0.0, 0.0, 0.0)))
-    l = tuple(s.get("l", (0.0, 0.0, 0.0)))
+    hub_offset = tuple(s.get("l", (0.0, 0.0, 0.0)))
     g = tuple(s.get("g", (0.0, 0.0, 0.0)))
-    return (float(s["beta"]), float(s["zeta"]), float(s.get("beta_d", 0.0)), float(s.get("zeta_d", 0.0)),
-            float(s.get("psi", 0.0)), float(s["Omega"]), float(s.get("Omega_d", 0.0)),
-            float(s.get("theta", 0.0)), float(s.get("theta_d", 0.0)), float(theta_dd),
-            *map(float, v), *map(float, a), *map(float, w), *map(float, wd), *map(float, l), *map(float, g),
-            float(p["e"]), float(p.get("de", 0.0)), float(p["m"]), float(p["M"]), float(p["I"]),
-            float(p.get("m_de", 0.0)), float(p.get("M_de", 0.0)), float(p.get("I_de", 0.0)))
+    return (float(s["beta"]), float(s["zeta"]), float(s.get("beta_d", 0.0)),
+            float(s.get("zeta_d", 0.0)), float(s.get("psi", 0.0)), float(s["Omega"]),
+            float(s.get("Omega_d", 0.0)), float(s.get("theta", 0.0)), float(s.get("theta_d", 0.0)),
+            float(theta_dd), *map(float, v), *map(float, a), *map(float, w), *map(float, wd),
+            *map(float, hub_offset), *map(float, g), float(p["e"]), float(p.get("de", 0.0)),
+            float(p["m"]), float(p["M"]), float(p["I"]), float(p.get("m_de", 0.0)),
+            float(p.get("M_de", 0.0)), float(p.get("I_de", 0.0)))
 
 
 DERIVATION_TIMES: dict[str, float] = {}
@@ -254,8 +257,10 @@ def generalized_gravity(sequence, p, s):
 
 
 def _springs(p, s):
-    Qb = -float(p.get("K_beta", 0.0)) * s["beta"] - float(p.get("C_beta", 0.0)) * s.get("beta_d", 0.0)
-    Qz = -float(p.get("K_zeta", 0.0)) * s["zeta"] - float(p.get("C_zeta", 0.0)) * s.get("zeta_d", 0.0)
+    Qb = (-float(p.get("K_beta", 0.0)) * s["beta"]
+          - float(p.get("C_beta", 0.0)) * s.get("beta_d", 0.0))
+    Qz = (-float(p.get("K_zeta", 0.0)) * s["zeta"]
+          - float(p.get("C_zeta", 0.0)) * s.get("zeta_d", 0.0))
     qe = s.get("Q_extra", (0.0, 0.0))
     return Qb + float(qe[0]), Qz + float(qe[1])
 
@@ -313,7 +318,8 @@ def kinetic_energy(sequence, p, s):
 def positions(sequence, p, s, rho_value, segment="outer"):
     """Hub-body position of the element at span coordinate rho_value.
 
-    segment 'outer': rho from the outer hinge; 'inner': rho from the inner hinge."""
+    segment 'outer': rho from the outer hinge; 'inner': rho from the inner hinge.
+    """
     d = _derive(_seq(sequence))
     k = {"outer": 0, "inner": 1}[segment]
     return np.array(d["pos"][k](*_num_args(p, s), float(rho_value)), dtype=float)
