@@ -89,8 +89,11 @@ def test_explicit_wind_topic_missing_is_an_error(tmp_path):
     assert len(res.stderr.strip().splitlines()) == 1
 
 
-def _hover_bag_at(path, z, effort=None, seconds=1.0):
-    """Level hover with the base frame at height z (odometry position), optional rotor effort."""
+def _hover_bag_at(path, z, effort=None, seconds=1.0, specific_force=(0.0, 0.0, 9.80665)):
+    """Level hover with the base frame at height z (odometry position), optional rotor effort.
+
+    The IMU reports `specific_force` (default: 1 g up, a hover under gravity).
+    """
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         co = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=TS)
         ci = w.add_connection("/imu", "sensor_msgs/msg/Imu", typestore=TS)
@@ -100,7 +103,7 @@ def _hover_bag_at(path, z, effort=None, seconds=1.0):
             m = odom_msg(t)
             m.pose.pose.position.z = float(z)
             w.write(co, t, TS.serialize_cdr(m, co.msgtype))
-            w.write(ci, t, TS.serialize_cdr(imu_msg(t), ci.msgtype))
+            w.write(ci, t, TS.serialize_cdr(imu_msg(t, f=specific_force), ci.msgtype))
             c = controls_msg(t)
             if effort is not None:
                 c.effort = np.array([0.0, 0.0, 0.0, float(effort)])
@@ -115,29 +118,32 @@ def test_odometry_position_reaches_the_ground_effect(tmp_path):
     hover the induced inflow at a given thrust is k_G times its value out of ground effect, with
     k_G = 1 − (R/4z)² (Cheeseman-Bennett at equal thrust). Each run's λ0 is normalised by its
     own momentum value √(C_T/2) from the CSV's thrust column, so the ratio of the two runs is
-    k_G whatever constant the normalisation leaves. Measured 1.9e-3 and 2.6e-3 below the closed
-    form at z/R = 1 and 0.8 (about 2.8 % of the ground-effect increment, systematic, not
-    isolated here: the thrust column of this coarse 4-element rotor is not exactly the C_T the
-    inflow sees); test_ground_effect.py holds the model itself to 1e-12. This test guards the
-    wiring (position → hub height → kernel): 4e-3 is well below the 6-10 % effect, and far up
-    the ratio is 1 to 1e-9.
+    k_G whatever constant the normalisation leaves (the tip loss B). The thrust column is the
+    aerodynamic thrust only with no gravity AND no specific force: an IMU reporting 1 g adds
+    the blades' inertial weight (4 × 116.5 kg × g = 4.57 kN, 8 % of the thrust here), which
+    biased this ratio by 2-3e-3 below k_G in an earlier version of this test. In zero g it is
+    k_G to 2.0e-6, 3.0e-6 and 4.8e-6 at z/R = 1, 0.8 and 0.6 (measured); the residual is the
+    4/rev thrust ripple of this coarse rotor (1.3e-3 peak to peak, sampled alike in both runs),
+    hence 2e-5. test_ground_effect.py holds the model itself to 1e-12. This test guards the
+    wiring (position → hub height → kernel) and the factor (k_G, not √k_G: 3 % off at z = R);
+    far up the ratio is 1 to 1e-9.
     """
     R = 8.178
     base = ["--set", "shaft_tilt_forward=0", "--set", "hub_position=[0,0,0]",
             "--set", "ground_height=0", "--set", "airfoil_table=", "--set",
             "speed_of_sound=1000000.0",
-            "--set", "gravity=0"]   # the thrust column is then the aerodynamic thrust alone
+            "--set", "gravity=0"]   # with zero specific force: the aerodynamic thrust alone
 
     def normalised(name, z, model):
-        data, _ = _table(tmp_path, name, _hover_bag_at(tmp_path / name, z), *base,
-                         "--set", f"ground_effect_model={model}")
+        bag = _hover_bag_at(tmp_path / name, z, specific_force=(0.0, 0.0, 0.0))
+        data, _ = _table(tmp_path, name, bag, *base, "--set", f"ground_effect_model={model}")
         ct = data["thrust"] / (data["rotor_speed"] * R) ** 2
         return np.mean(data["lambda0"] / np.sqrt(ct))
 
     out = normalised("oge", 1.0 * R, "none")
-    for z in (1.0 * R, 0.8 * R):
+    for z in (1.0 * R, 0.8 * R, 0.6 * R):
         ige = normalised(f"ige_{z:.2f}", z, "cheeseman_bennett")
-        assert ige / out == pytest.approx(1.0 - (R / (4 * z)) ** 2, abs=4e-3), z
+        assert ige / out == pytest.approx(1.0 - (R / (4 * z)) ** 2, abs=2e-5), z
     far = normalised("far", 1e6, "cheeseman_bennett")
     assert far / out == pytest.approx(1.0, abs=1e-9)
 
