@@ -136,3 +136,38 @@ def test_trimmed_state_is_steady_in_the_pipeline():
     M = np.mean(moments, axis=0)
     assert np.allclose(F, r.hub_force, atol=0.01 * W)
     assert np.allclose(M[:2], r.hub_moment[:2], atol=1e-3 * W * p["radius"])
+
+
+def test_hover_trim_in_ground_effect():
+    """Trim with `height` (the c.g. over the ground) and Cheeseman-Bennett ground effect.
+
+    Truth: at equal thrust the hover induced velocity at the disc is 1 - (R/4z)^2 times the one
+    out of ground effect (Cheeseman & Bennett 1955; in hover k_G has no forward-flight fade),
+    with z the hub height, hand-computed from the c.g. height, the trimmed attitude and
+    hub_position: z = h + x_h sin(pitch) + y_h cos(pitch) sin(roll) + z_h cos(pitch) cos(roll).
+    The hub is put 2 m ahead of the c.g. so that the 3 deg hover pitch moves it 0.10 m up.
+    Tolerance 1.5e-3 on the ratio: each trim meets the force balance to 2e-3 W and its periodic
+    state carries transients of that order (measured 4e-4 off; the two thrusts are brought to
+    equal thrust by momentum's lambda ~ sqrt(C_T)). It catches the c.g. height taken for the hub's
+    (0.74 instead of 0.87), the attitude left out of the hub height (4.6e-3 off) and ground effect
+    applied without the model switched on.
+    """
+    p = load_parameters(["uh60"], {**COARSE, "ground_effect_model": "cheeseman_bennett",
+                                    "hub_position": [2.0, 0.0, 1.697]})
+    h = 4.0
+    oge = trim(p, FlightCondition(weight=W))
+    ige = trim(p, FlightCondition(weight=W, height=h), guess=oge)
+    assert oge.converged and ige.converged
+    x_h, y_h, z_h = p["hub_position"]
+    th, ph = ige.pitch, ige.roll
+    z = h + x_h * math.sin(th) + y_h * math.cos(th) * math.sin(ph) + z_h * math.cos(th) * math.cos(ph)
+    expected = 1.0 - (p["radius"] / (4.0 * z)) ** 2
+    at_equal_thrust = (ige.inflow[0] / oge.inflow[0]) * math.sqrt(oge.aero_thrust / ige.aero_thrust)
+    assert at_equal_thrust == pytest.approx(expected, abs=1.5e-3)
+    assert ige.aero_thrust == pytest.approx(oge.aero_thrust, rel=3e-3)
+    assert ige.collective < oge.collective and ige.power < oge.power   # less induced power
+    # without the model, `height` changes nothing
+    off = load_parameters(["uh60"], COARSE)
+    a = trim(off, FlightCondition(weight=W))
+    b = trim(off, FlightCondition(weight=W, height=h))
+    assert b.collective == a.collective and np.array_equal(b.inflow, a.inflow)

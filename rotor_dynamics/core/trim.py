@@ -59,6 +59,14 @@ factor, a speed change its dV/dt (quasi-steady: the rotor is trimmed as if that 
 lasted). `flight_state` returns exactly these
 quantities, so a generated odometry/IMU sequence is consistent with the trim (the demo uses it).
 
+The trim is air-relative: ``speed`` and ``climb_rate`` are the velocity through the air, which is
+what the rotor and the drag see. In a wind, ``a = ω × v`` is the acceleration of the air-relative
+velocity turning with the heading; add the wind's own rate of change (heading frame) to
+``acceleration`` (the demo's crosswind leg: the heading rate of the crab in ``turn_rate``, dW/dt
+in ``acceleration``). ``height`` (c.g. over flat ground) puts the rotor in ground effect when the
+parameters ask for it (``ground_effect_model: cheeseman_bennett``), at the hub height of the
+trimmed attitude, as `pipeline.ground_effect_rows` takes it from the odometry.
+
 Method
 ------
 Every evaluation of the equations simulates the `Rotor` core at constant inputs to a periodic
@@ -90,6 +98,7 @@ from .dynamics import Motion
 from .rotor import Rotor, RotorInputs
 from .schema import validate
 from .blade import twist_at
+from .inflow import ground_effect_strength
 from .kernel import O_F as K_O_F, O_FA as K_O_FA, O_M as K_O_M
 
 __all__ = ["FlightCondition", "FlightState", "TrimResult", "trim", "hover_trim", "hover_attitude",
@@ -114,6 +123,8 @@ class FlightCondition:
     attitude: tuple[float, float] | None = None    # (pitch, roll) rad: fixed-attitude mode
     acceleration: Sequence[float] = (0.0, 0.0, 0.0)  # m/s², extra c.g. acceleration in the heading
     #   frame (x along the heading, y left, z up), e.g. (dV/dt, 0, d(climb)/dt) in a speed change
+    height: float | None = None      # m, c.g. height over flat ground: in ground effect when the
+    #   parameters have ground_effect_model cheeseman_bennett (None: out of ground effect)
 
 
 @dataclass
@@ -227,14 +238,25 @@ class _Model:
         self.blade_mass = self.rotor.N * self.rotor.props.total_mass
         self._fast = hasattr(self.rotor, "integrate") and hasattr(self.rotor, "input_vector")
 
-    def inputs(self, controls, fs: FlightState) -> RotorInputs:
+    def inputs(self, controls, fs: FlightState, height: float | None = None) -> RotorInputs:
         F = self.frame
         motion = Motion(velocity=F.polar(fs.velocity), acceleration=F.polar(fs.specific_force),
                         omega=F.axial(fs.angular_velocity), omega_dot=np.zeros(3), gravity=np.zeros(3))
         th0, a1s, b1s = controls
         return RotorInputs(motion=motion, rotor_speed=self.Omega, rotor_accel=0.0, collective=float(th0),
                            lateral_cyclic=F.lateral_cyclic(float(a1s)), longitudinal_cyclic=float(b1s),
-                           control_rates=np.zeros(3))
+                           control_rates=np.zeros(3), ground_effect=self.ground_effect(fs, height))
+
+    def ground_effect(self, fs: FlightState, height: float | None) -> float:
+        """(R/4z)² for a c.g. `height` over the ground, z the hub's height (0 out of it).
+
+        z = height + (R h)·e_z with h = `hub_position` in the base frame and R the attitude, the
+        hub height `pipeline.ground_effect_rows` takes from the odometry.
+        """
+        if height is None or self.p["ground_effect_model"] != "cheeseman_bennett":
+            return 0.0
+        z_hub = float(height) + float(fs.rotation[2] @ np.asarray(self.p["hub_position"], float))
+        return ground_effect_strength(z_hub, self.rotor.R)
 
     def advance(self, y: np.ndarray, u: RotorInputs, n: int) -> np.ndarray:
         if n <= 0:
@@ -363,7 +385,7 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
     def residual(x, y0):
         pitch, roll = attitude_of(x)
         fs = flight_state(fc, pitch, roll, g)
-        u = model.inputs(x[:3], fs)
+        u = model.inputs(x[:3], fs, fc.height)
         y = model.advance(y0, u, model.steps_per_rev * max(settle_revs - 1, 0))
         y, st = model.window(y, u, 1)
         y = model.remove_transient(y, st["samples"])
@@ -407,7 +429,7 @@ def trim(params: Mapping[str, Any], condition: FlightCondition, *, target: str =
         warm = 3
     # bring the starting state near its periodic steady state
     fs0 = flight_state(fc, *attitude_of(x), g)
-    u0 = model.inputs(x[:3], fs0)
+    u0 = model.inputs(x[:3], fs0, fc.height)
     y = model.advance(y, u0, model.steps_per_rev * warm)
     y, st = model.window(y, u0, 1)
     y = model.remove_transient(y, st["samples"])
