@@ -1,32 +1,48 @@
-"""rotor-dynamics-demo: a UH-60A flight, recorded as a bag, evaluated offline, summarised.
+"""rotor-dynamics-demo: two UH-60A flights, recorded as bags, evaluated offline, summarised.
 
     rotor-dynamics-demo [--output demo_output] [--force] [--duration-scale S] [--speed KT]
-                        [--weight LB] [--set NAME=VALUE ...] [--quiet]
+                        [--wind KT] [--weight LB] [--drag-area M2] [--set NAME=VALUE ...] [--quiet]
 
-The flight (nominal 87 s; every phase length is multiplied by ``--duration-scale``):
+The main flight, ``uh60_flight`` (nominal 115 s; every phase length is multiplied by
+``--duration-scale``), c.g. 60 m over flat ground (z = 0) until the approach:
 
-    start-up hover 5 s (the blades settle from rest; not a test point) → hover 5 s → accelerate 24 s to ``--speed`` (120 kt) → cruise 5 s → pull-up 8 s (climb at up to
-    15 % of the speed and level off again, at most 1.1 g) → level 25° banked turn 12 s (left;
-    roll in and out over 20 % each) → decelerate 24 s → hover 4 s.
+    start-up hover 5 s (the blades settle from rest; not a test point) → hover 5 s → accelerate
+    24 s to ``--speed`` (120 kt) → cruise 5 s → wind-in 6 s (a wind from the right of the course
+    rises to ``--wind``, 20 kt; the aircraft crabs into it and holds its track and airspeed) →
+    crosswind 8 s → wind-out 6 s → pull-up 8 s (climb at up to 15 % of the speed and level off
+    again, at most 1.1 g) → level 25° banked turn 12 s (left; roll in and out over 20 % each) →
+    approach 30 s (decelerating descent to a hover with the hub at z/R = 0.7) → hover-IGE 6 s.
 
-Speed, climb rate and turn rate are smooth (C¹) schedules; the world velocity and acceleration
-follow analytically. The controls and the fuselage pitch and roll come from `core.trim` at the ends
-and intermediate points of every manoeuvre (quasi-steady: the trim includes the instantaneous
-acceleration) and are interpolated between them by monotone cubics; heading is the integral of the
-turn rate. Everything else is derived from that trajectory, so the topics agree with each other:
+The engine failure, ``uh60_autorotation`` (40 s, not scaled), at 1000 m: powered cruise at
+``--speed`` (start-up 4 s, cruise 2 s; drive torque = the cruise trim's torque) → failure 1 s
+(drive torque 0, controls held: the pilot's delay) → entry 3 s (collective down, descent
+builds) → recovery 10 s → autorotation 20 s, at the descent where the trimmed torque is zero
+(`autorotation_descent`), evaluated with ``rotor_speed_mode: free``.
 
-- ``/odom`` (nav_msgs/Odometry, 50 Hz): orientation, body-frame (child frame) velocity Rᵀ v and
-  angular rate from the attitude rates;
+Airspeed, climb rate, turn rate and wind are smooth (C¹) schedules; the world velocity and
+acceleration follow analytically (the ground velocity is the air-relative velocity along the
+heading plus the wind). The controls and the fuselage pitch and roll come from `core.trim` (air-
+relative; in ground effect at the knot's height) at the ends and intermediate points of every
+manoeuvre (quasi-steady: the trim includes the instantaneous acceleration) and are interpolated
+between them by monotone cubics; heading is the integral of the turn rate plus the crab.
+Everything else is derived from that trajectory, so the topics agree with each other:
+
+- ``/odom`` (nav_msgs/Odometry, 50 Hz): position (height over the ground), orientation,
+  body-frame (child frame) velocity Rᵀ v and angular rate from the attitude rates;
 - ``/imu`` (sensor_msgs/Imu, 100 Hz, at the c.g.): specific force Rᵀ (a − g) per REP-145 (reads
   +9.8 m/s² up in hover), the same angular rate, the orientation;
 - ``/accel`` (geometry_msgs/AccelStamped, 50 Hz): body acceleration Rᵀ a and angular acceleration;
 - ``/controls`` (sensor_msgs/JointState, 50 Hz): collective, lateral_cyclic, longitudinal_cyclic
-  (position and rate) and the ``rotor`` joint (azimuth, velocity 27 rad/s).
+  (position and rate) and the ``rotor`` joint (azimuth, velocity 27 rad/s; in the engine failure
+  velocity NaN, "not known", and effort = the drive torque);
+- ``/wind`` (geometry_msgs/Vector3Stamped, 50 Hz, frame ``odom``: world), main flight only.
 
-The input bag (sqlite3) is evaluated with ``config/uh60.yaml`` (plus ``--set`` overrides) by the
-evaluator's own function, and ``demo_output/`` receives ``uh60_flight`` (input bag, sqlite3),
-``uh60_rotor`` (output bag, mcap), ``uh60_rotor.csv``, ``uh60_rotor.png`` and ``summary.txt``.
-Existing demo files are never overwritten without ``--force``.
+The input bags (sqlite3) are evaluated with ``config/uh60.yaml`` (plus ``--set`` overrides; the
+main flight with ``ground_effect_model: cheeseman_bennett``, ``ground_height: 0``) by the
+evaluator's own function, and ``demo_output/`` receives ``uh60_flight`` and
+``uh60_autorotation`` (input bags), ``uh60_rotor`` and ``uh60_autorotation_rotor`` (output
+bags, mcap), their CSVs and PNGs, and ``summary.txt`` (both tables). Existing demo files are
+never overwritten without ``--force``.
 """
 from __future__ import annotations
 
@@ -62,7 +78,7 @@ ALTITUDE = 60.0         # m, c.g. over the ground from take-off to the approach 
 IGE_HUB_HEIGHT = 0.7    # z/R of the hub in the final hover (wheels ≈ 2 m above the ground)
 # The main flight's evaluation: config/uh60.yaml with the ground effect on, flat ground at z = 0.
 GROUND_EFFECT = {"ground_effect_model": "cheeseman_bennett", "ground_height": 0.0}
-AUTO_ALTITUDE = 500.0   # m, the engine failure's altitude (out of ground effect throughout)
+AUTO_ALTITUDE = 1000.0  # m, the engine failure's altitude (out of ground effect throughout)
 PILOT_DELAY = 1.0       # s from the engine failure to the first collective input
 AUTO_TORQUE_TOL = 1e-3  # |trimmed torque| of the autorotation, relative to the level flight's
 
@@ -178,7 +194,7 @@ class Flight:
         return self.altitude + self.climb.value(t)[2]
 
     def heading(self, t):
-        """Heading chi (rad, ENU, positive to the left of x) and its rate: the track's and the crab's."""
+        """Heading chi (rad, ENU, positive to the left of x) and its rate: track plus crab."""
         V, Vd, _ = self.speed.value(t)
         W, Wd, _ = self.wind.value(t)
         r, _, track = self.turn.value(t)
@@ -208,8 +224,9 @@ class Flight:
         `seeds`: trims already known, reused when a knot asks for the same condition.
         """
         def key(fc):
-            return tuple(round(x, 6) for x in (fc.speed, fc.climb_rate, fc.turn_rate, *fc.acceleration,
-                                               -1.0 if fc.height is None else fc.height))
+            h = -1.0 if fc.height is None else fc.height
+            return tuple(round(x, 6)
+                         for x in (fc.speed, fc.climb_rate, fc.turn_rate, *fc.acceleration, h))
 
         results: list[TrimResult] = []
         cache: dict[tuple, TrimResult] = {key(r.condition): r for r in seeds}
@@ -247,7 +264,7 @@ class Flight:
         pitch, pitch_d = self.interp["pitch"](t)
         roll, roll_d = self.interp["roll"](t)
         c, s = np.cos(chi), np.sin(chi)
-        # ground velocity and acceleration: the air-relative V e_chi turning at chi_d, plus the wind
+        # ground velocity and acceleration: the air-relative V e_chi turning at chi_d, plus wind
         v_w = np.stack([V * c, V * s + W, Vz], axis=1)
         a_w = np.stack([Vd * c - V * chi_d * s, Vd * s + V * chi_d * c + Wd, Vzd], axis=1)
         n = len(t)
@@ -331,14 +348,14 @@ def uh60_flight(speed_kt: float = 120.0, scale: float = 1.0, bank_deg: float = 2
     V = speed_kt * KNOT
     W = wind_kt * KNOT
     if W >= 0.6 * V:
-        raise DemoError(f"a {wind_kt:g} kt crosswind needs a cruise speed above {wind_kt / 0.6:.0f} kt "
-                        "(the crab angle stays below 37 deg)")
+        raise DemoError(f"a {wind_kt:g} kt crosswind needs a cruise speed above "
+                        f"{wind_kt / 0.6:.0f} kt (the crab angle stays below 37 deg)")
     d = {k: v * scale for k, v in dict(startup=5.0, hover=5.0, accelerate=24.0, cruise=5.0,
                                        wind_in=6.0, crosswind=8.0, wind_out=6.0, pullup=8.0,
                                        turn=12.0, approach=30.0, final=6.0).items()}
     f = Flight(altitude)
     ramp = (0.0, 0.25, 0.5, 0.75, 1.0)
-    f.add("start-up", d["startup"])    # hover while the blades settle from rest (lag is lightly damped)
+    f.add("start-up", d["startup"])    # hover while the blades settle from rest (lag: light damping)
     f.add("hover", d["hover"])
     f.speed.ramp(f.duration, d["accelerate"], V)
     f.add("accelerate", d["accelerate"], ramp)
@@ -372,7 +389,8 @@ def uh60_flight(speed_kt: float = 120.0, scale: float = 1.0, bank_deg: float = 2
     return f
 
 
-def autorotation_flight(cruise_kt: float, descent_rate: float, altitude: float = AUTO_ALTITUDE) -> Flight:
+def autorotation_flight(cruise_kt: float, descent_rate: float,
+                        altitude: float = AUTO_ALTITUDE) -> Flight:
     """Build the engine failure's profile (40 s).
 
     Fixed times (a pilot's delay and the rotor speed's time constant are physical times, not
@@ -399,20 +417,22 @@ def autorotation_flight(cruise_kt: float, descent_rate: float, altitude: float =
 
 
 def autorotation_descent(params: dict, speed: float, weight: float, drag_area: float,
-                         guess: TrimResult | None = None, log=None) -> tuple[TrimResult, TrimResult]:
+                         guess: TrimResult | None = None,
+                         log=None) -> tuple[TrimResult, TrimResult]:
     """Find the steady autorotation at `speed`: the descent at which the trimmed torque is 0.
 
     A secant root find on the climb rate, started at level flight and at the energy estimate
     -P_level / W (the descent whose loss of potential energy supplies the level-flight power).
     Returns (level trim, autorotation trim). Raises DemoError if it does not converge.
     """
-    level = trim(params, FlightCondition(speed=speed, weight=weight, drag_area=drag_area), guess=guess)
+    level = trim(params, FlightCondition(speed=speed, weight=weight, drag_area=drag_area),
+                 guess=guess)
     c0, q0 = 0.0, level.torque
     c1 = -level.power / weight
     res = level
     for _ in range(10):
-        res = trim(params, FlightCondition(speed=speed, climb_rate=c1, weight=weight, drag_area=drag_area),
-                   guess=res)
+        fc = FlightCondition(speed=speed, climb_rate=c1, weight=weight, drag_area=drag_area)
+        res = trim(params, fc, guess=res)
         q1 = res.torque
         if log:
             log(f"  autorotation search: climb {c1:+7.3f} m/s → torque {q1 / 1e3:+8.3f} kN·m"
@@ -420,7 +440,8 @@ def autorotation_descent(params: dict, speed: float, weight: float, drag_area: f
         if abs(q1) <= AUTO_TORQUE_TOL * abs(level.torque) and res.converged:
             return level, res
         c0, q0, c1 = c1, q1, c1 - q1 * (c1 - c0) / (q1 - q0)
-    raise DemoError(f"no steady autorotation found at {speed / KNOT:.0f} kt (torque {res.torque:.0f} N·m)")
+    raise DemoError(f"no steady autorotation found at {speed / KNOT:.0f} kt "
+                    f"(torque {res.torque:.0f} N·m)")
 
 
 # -- the input bag ----------------------------------------------------------------------------
@@ -617,8 +638,9 @@ def _plot(path: Path, flight: Flight, summary, params: dict, title: str) -> None
     Vz, _, _ = flight.climb.value(t)
     W, _, _ = flight.wind.value(t)
     chi, _ = flight.heading(t)
+    z_hub = flight.hub_height(t, params["hub_position"])
     series = dict(airspeed=V, ground_speed=np.hypot(V * np.cos(chi), V * np.sin(chi) + W), wind=W,
-                  climb=Vz, z_over_r=flight.hub_height(t, params["hub_position"]) / params["radius"],
+                  climb=Vz, z_over_r=z_hub / params["radius"],
                   rotor_speed_nominal=params["rotor_speed"])
     if flight.drive is not None:
         series["drive_torque"] = flight.drive_torque(t)
