@@ -605,6 +605,7 @@ SUMMARY_COLUMNS = (
     ("power kW", 10, ".0f", lambda r, w: r["power"] / 1e3),
 )
 DRIVE_COLUMN = ("drive kN·m", 12, ".1f", lambda r, w: r["drive"] / 1e3)
+OMEGA_COLUMN = ("Ω rad/s", 9, ".2f", lambda r, w: r["omega"])
 
 
 def format_summary(rows: list[dict[str, Any]], weight: float, hub_weight: float, title: str | None = None,
@@ -612,9 +613,12 @@ def format_summary(rows: list[dict[str, Any]], weight: float, hub_weight: float,
     """Format the per-phase table.
 
     V is the airspeed, Vg the ground speed, vz the climb rate, z/R the hub height over the
-    ground; `drive` adds the drive torque (the free rotor speed's flight).
+    ground; `drive` adds Ω in rad/s and the drive torque (the free rotor speed's flight).
     """
-    cols = SUMMARY_COLUMNS + ((DRIVE_COLUMN,) if drive else ())
+    cols = SUMMARY_COLUMNS
+    if drive:   # the free rotor speed: Ω in rad/s before its %, the drive torque last
+        k = [c[0] for c in cols].index("Ω %")
+        cols = cols[:k] + (OMEGA_COLUMN,) + cols[k:] + (DRIVE_COLUMN,)
     head = f"{'phase':<13}{'time s':>12}" + "".join(f"{h:>{w}}" for h, w, _, _ in cols)
     lines = [title or (f"UH-60A main rotor, weight {weight / 1e3:.1f} kN ({weight / POUND:,.0f} lb); "
                        "angles in deg, a1/b1 relative to the shaft, a1+B1s relative to the no-feathering plane "

@@ -60,7 +60,8 @@ def demo(tmp_path_factory):
 
 
 KEYS = ["V", "Vg", "wind", "vz", "z/R", "Omega%", "coning", "a1", "b1", "flapback", "lag", "thrust", "T/W",
-        "torque", "power", "drive"]
+        "torque", "power"]
+KEYS_FREE = KEYS[:5] + ["Omega"] + KEYS[5:] + ["drive"]   # the engine failure's table
 
 
 def parse_summary(text: str, table: int = 0) -> dict[str, list[dict[str, float]]]:
@@ -73,7 +74,7 @@ def parse_summary(text: str, table: int = 0) -> dict[str, list[dict[str, float]]
         if len(parts) < 17:
             break
         vals = [float(x) for x in parts[2:]]
-        row = dict(zip(KEYS, vals))
+        row = dict(zip(KEYS if table == 0 else KEYS_FREE, vals))
         row["start"], row["end"] = (float(x) for x in parts[1].split("-"))
         rows.setdefault(parts[0], []).append(row)
     return rows
@@ -240,6 +241,7 @@ def test_engine_failure_and_autorotation(demo):
     cruise, fail, auto = rows["cruise"][0], rows["failure"][0], rows["autorotation"][0]
     assert cruise["drive"] > 0 and fail["drive"] == 0.0 and auto["drive"] == 0.0
     assert cruise["Omega%"] == pytest.approx(100.0, abs=0.3)
+    assert cruise["Omega"] == pytest.approx(27.0 * cruise["Omega%"] / 100.0, abs=0.01)
     assert auto["vz"] < -3.0
     col, tab = read_csv(clone / "demo_output" / "uh60_autorotation_rotor.csv")
     t = tab[:, col["time"]] - tab[0, col["time"]]
