@@ -2,12 +2,15 @@
 """No change in results: the evaluator's CSV vs a reference CSV, every number to 1e-12 relative.
 
     .venv/bin/python bench/compare_outputs.py --reference REF.csv [--bag demo_output/uh60_flight]
-        [--csv FILE] [--rtol 1e-12]
+        [--set K=V ...] [--csv FILE] [--rtol 1e-12]
 
-Without --csv it first runs the evaluator exactly as the demo does (rotor_dynamics/demo.py calls
-`evaluate_bags` with config/uh60.yaml and no overrides):
+Without --csv it first runs the evaluator on BAG with config/uh60.yaml and the --set overrides:
 
-    rotor-dynamics-eval BAG -o TMP/out --params config/uh60.yaml --csv TMP/out.csv --quiet
+    rotor-dynamics-eval BAG -o TMP/out --params config/uh60.yaml [--set K=V ...] --csv TMP/out.csv
+
+The demo evaluates its main flight with `--set ground_effect_model=cheeseman_bennett --set
+ground_height=0` (and its engine-failure flight with `--set rotor_speed_mode=free`): pass the
+same overrides to compare with a demo CSV.
 
 and compares TMP/out.csv with the reference: same header, same number of rows, the stamp column
 equal as integers, and every other number with |a - b| <= rtol * s, where s is the scale of the
@@ -65,6 +68,8 @@ def main(argv=None) -> int:
     ap.add_argument("--csv", type=Path, default=None,
                     help="compare this CSV instead of running the evaluator")
     ap.add_argument("--rtol", type=float, default=1e-12)
+    ap.add_argument("--set", action="append", default=[], metavar="K=V",
+                    help="parameter override passed to rotor-dynamics-eval (repeatable)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="compare-") as tmp:
         new = args.csv
@@ -73,6 +78,8 @@ def main(argv=None) -> int:
             cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(args.bag),
                    "-o", str(Path(tmp) / "out"),
                    "--params", str(ROOT / "config" / "uh60.yaml"), "--csv", str(new), "--quiet"]
+            for kv in args.set:
+                cmd += ["--set", kv]
             print("$", " ".join(cmd))
             subprocess.run(cmd, check=True)
         h_ref, ref = read(args.reference)
