@@ -209,18 +209,35 @@ def all_finite(values) -> bool:
     return all(math.isfinite(float(x)) for x in values)
 
 
+def ros_arg(v) -> str:
+    """Return v as the text of a `-p name:=value` command-line parameter."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, list):
+        return "[" + ",".join(repr(float(x)) for x in v) + "]"
+    return repr(v)
+
+
 class NodeProcess:
-    """The node started as a user would: the console script with --ros-args."""
+    """The node started as a user would: the console script with --ros-args.
+
+    `overrides` values are passed as given (strings) or through `ros_arg`; `clock_in_ns` remaps
+    /clock into the node's namespace, so that a test's clock cannot reach another node on the
+    same domain.
+    """
 
     def __init__(self, ns: str = "", params_file=UH60, overrides: dict | None = None, exe=NODE_EXE,
-                 log_path: Path | None = None, domain_id: int | None = None) -> None:
+                 log_path: Path | None = None, domain_id: int | None = None,
+                 clock_in_ns: bool = False) -> None:
         args = [str(exe), "--ros-args"]
         if ns:
             args += ["-r", f"__ns:={ns}"]
+        if clock_in_ns:
+            args += ["-r", f"/clock:={ns}/clock"]
         if params_file is not None:
             args += ["--params-file", str(params_file)]
         for k, v in (overrides or {}).items():
-            args += ["-p", f"{k}:={v}"]
+            args += ["-p", f"{k}:={v if isinstance(v, str) else ros_arg(v)}"]
         self.args = args
         self.log_path = log_path or Path(
             f"/tmp/rotor_dynamics_node_{os.getpid()}_{uuid.uuid4().hex[:6]}.log")

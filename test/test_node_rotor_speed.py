@@ -17,11 +17,7 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import subprocess
 import time
-import uuid
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from nav_msgs.msg import Odometry
-from node_support import NODE_EXE, ROOT, Ros, clock_msg, odom_msg, stamp, unique_ns
+from node_support import NODE_EXE, NodeProcess, Ros, clock_msg, odom_msg, stamp, unique_ns
 from rotor_dynamics.pipeline import NS
 
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "87"))
@@ -63,12 +59,6 @@ def _pvalue(v) -> ParameterValue:
     return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
 
 
-def _ros_arg(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, list):
-        return "[" + ",".join(repr(float(x)) for x in v) + "]"
-    return repr(v)
 
 
 class Run:
@@ -95,13 +85,8 @@ def run():
     """Start the node, drive clock and inputs through the three phases, record the outputs."""
     assert NODE_EXE.exists(), f"{NODE_EXE} missing: run `pip install -e .` (make venv)"
     ns = unique_ns("rotor_speed_switch")
-    args = [str(NODE_EXE), "--ros-args", "-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
-    for k, v in LAUNCH.items():
-        args += ["-p", f"{k}:={_ros_arg(v)}"]
-    log_path = Path(f"/tmp/rotor_dynamics_speed_{os.getpid()}_{uuid.uuid4().hex[:6]}.log")
-    log = open(log_path, "w")
-    env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(DOMAIN))
-    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=str(ROOT))
+    node_proc = NodeProcess(ns, params_file=None, overrides=LAUNCH, domain_id=DOMAIN,
+                            clock_in_ns=True)
     ros = Ros(domain_id=DOMAIN)
     rec = Run()
     try:
@@ -128,8 +113,8 @@ def run():
         t = T0
         end = time.monotonic() + 60.0
         while T0 not in states:
-            assert time.monotonic() < end and proc.poll() is None, \
-                f"no output from the node within 60 s:\n{log_path.read_text()}"
+            assert time.monotonic() < end and node_proc.alive(), \
+                f"no output from the node within 60 s:\n{node_proc.output()}"
             publish(t)
             ros.spin_for(0.1)
 
@@ -164,15 +149,8 @@ def run():
                 rec.out[s] = (pos[-1], vel[-1], pos[:3 * N], vel[:3 * N])
     finally:
         ros.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        log.close()
-    text = log_path.read_text()
+        node_proc.stop()
+    text = node_proc.output()
     assert "Traceback" not in text, text
     return rec
 

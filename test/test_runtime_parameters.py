@@ -17,11 +17,7 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import subprocess
 import time
-import uuid
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,7 +30,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from node_support import NODE_EXE, ROOT, Ros, accel_msg, clock_msg, odom_msg, unique_ns
+from node_support import NODE_EXE, NodeProcess, Ros, accel_msg, clock_msg, odom_msg, unique_ns
 from rotor_dynamics.pipeline import NS, Pipeline, grid_index, grid_time
 
 G = 9.80665
@@ -89,12 +85,6 @@ def pvalue(v) -> ParameterValue:
     raise TypeError(v)
 
 
-def ros_arg(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, list):
-        return "[" + ",".join(repr(float(x)) for x in v) + "]"
-    return repr(v)
 
 
 class Output:
@@ -161,13 +151,8 @@ def flight():
     ns = unique_ns("runtime_params")
     # The clock is remapped into the node's namespace, so that this test's /clock cannot reach
     # another node on the same domain.
-    args = [str(NODE_EXE), "--ros-args", "-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
-    for k, v in LAUNCH.items():
-        args += ["-p", f"{k}:={ros_arg(v)}"]
-    log_path = Path(f"/tmp/rotor_dynamics_runtime_{os.getpid()}_{uuid.uuid4().hex[:6]}.log")
-    log = open(log_path, "w")
-    env = dict(os.environ, PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(DOMAIN))
-    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=str(ROOT))
+    node_proc = NodeProcess(ns, params_file=None, overrides=LAUNCH, domain_id=DOMAIN,
+                            clock_in_ns=True)
     ros = Ros(domain_id=DOMAIN)
     rec = Flight()
     try:
@@ -204,8 +189,8 @@ def flight():
         t = T0
         end = time.monotonic() + 60.0
         while not have(T0):
-            assert time.monotonic() < end and proc.poll() is None, \
-                f"no output from the node within 60 s:\n{log_path.read_text()}"
+            assert time.monotonic() < end and node_proc.alive(), \
+                f"no output from the node within 60 s:\n{node_proc.output()}"
             publish(t)
             ros.spin_for(0.1)
         rate = LAUNCH["publish_rate"]
@@ -255,15 +240,8 @@ def flight():
         rec.outputs = [Output(s, wrenches[s], states[s]) for s in stamps]
     finally:
         ros.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        log.close()
-        rec.log = log_path.read_text()
+        node_proc.stop()
+        rec.log = node_proc.output()
     assert "Traceback" not in rec.log, rec.log
     return rec
 
