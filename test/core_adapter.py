@@ -9,7 +9,7 @@ from rotor_dynamics.core.dynamics import HingeRestraints, Motion, assemble, solv
 
 
 def core_accelerations(seq, p, s):
-    props = BladeProperties(p["e"], p["de"], 1.0, SegmentMass(p["m"], p["M"], p["I"]),
+    props = BladeProperties(p["e"], p["de"], SegmentMass(p["m"], p["M"], p["I"]),
                             SegmentMass(p["m_de"], p["M_de"], p["I_de"]))
     motion = Motion(velocity=np.array(s["v"], float), acceleration=np.array(s["a"], float),
                     omega=np.array(s["w"], float), omega_dot=np.array(s["w_d"], float),

@@ -51,7 +51,6 @@ def _mass_moments(radii: np.ndarray, mpl: np.ndarray, a: float, b: float,
 class BladeProperties:
     e: float
     de: float
-    R: float
     outer: SegmentMass  # outboard of the outer hinge, about the outer hinge
     inner: SegmentMass  # between the hinges, about the inner hinge
 
@@ -73,7 +72,7 @@ def blade_properties(p: Mapping[str, Any]) -> BladeProperties:
         radii = np.array([e, R])
         mpl = np.full(2, p["blade_mass"] / (R - e))
     return BladeProperties(
-        e=e, de=de, R=R,
+        e=e, de=de,
         outer=_mass_moments(radii, mpl, e + de, R, e + de),
         inner=_mass_moments(radii, mpl, e, e + de, e),
     )
