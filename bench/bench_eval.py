@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
-"""Cost of the offline evaluator per simulated second, its start-up, the kernel per step, and JSBSim
-side by side (run by hand, not a test; docs/performance.md has the figures).
+"""Benchmark the offline evaluator and its kernel against JSBSim.
 
-    cd /work/main && .venv/bin/python bench/bench_eval.py [--bag DIR] [--short 10] [--repeats 5]
-                                                          [--no-cold] [--no-jsbsim] [--no-table]
+The cost of the offline evaluator per simulated second, its start-up, the kernel per step, and
+JSBSim side by side (run by hand, not a test; docs/performance.md has the figures).
+
+    cd /work/main && .venv/bin/python bench/bench_eval.py [--bag DIR] [--short 10]
+        [--repeats 5] [--no-cold] [--no-jsbsim] [--no-table]
 
 * **Evaluator** (`rotor-dynamics-eval --params config/uh60.yaml`, 4 blades x 20 elements,
-  Pitt-Peters, RK4 at 5 deg, 50 Hz output, mcap output, with --csv): wall time of the command on the
-  long bag (--bag, default the demo flight, 87 s) and on its first --short seconds (written by this
-  script); cost per simulated second = (T_long - T_short) / (D_long - D_short), so start-up does not
-  count; x real time = 1000 / that. The same difference per phase (read, compute, bag, csv) from
-  `Summary.phases` of in-process runs.
+  Pitt-Peters, RK4 at 5 deg, 50 Hz output, mcap output, with --csv): wall time of the command on
+  the long bag (--bag, default the demo flight, 87 s) and on its first --short seconds (written by
+  this script); cost per simulated second = (T_long - T_short) / (D_long - D_short), so start-up
+  does not count; x real time = 1000 / that. The same difference per phase (read, compute, bag,
+  csv) from `Summary.phases` of in-process runs.
 * **Start-up**: the intercept T_short - D_short * cost (process start, imports, numba cache load,
   typestore, first-call dispatch), warm (numba cache present) and cold (NUMBA_CACHE_DIR pointing
   at an empty directory: every kernel compiled, as on a fresh install).
@@ -51,13 +53,14 @@ def bag_span(path: Path) -> float:
 
 
 def truncate_bag(src: Path, dst: Path, seconds: float) -> None:
-    """The messages of src with bag time < start + seconds, same topics, sqlite3."""
+    """Write to dst the messages of src with bag time < start + seconds (same topics, sqlite3)."""
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
-    with AnyReader([src], default_typestore=ts) as r, Writer(dst, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+    with (AnyReader([src], default_typestore=ts) as r,
+          Writer(dst, version=9, storage_plugin=StoragePlugin.SQLITE3) as w):
         conns = {c.id: w.add_connection(c.topic, c.msgtype, typestore=ts) for c in r.connections}
         end = r.start_time + int(seconds * NS)
         for c, t, raw in r.messages():
@@ -66,7 +69,8 @@ def truncate_bag(src: Path, dst: Path, seconds: float) -> None:
 
 
 def make_demo_bag(tmp: Path) -> Path:
-    subprocess.run([str(Path(sys.executable).parent / "rotor-dynamics-demo"), "--output", str(tmp / "demo"), "--quiet"],
+    subprocess.run([str(Path(sys.executable).parent / "rotor-dynamics-demo"),
+                    "--output", str(tmp / "demo"), "--quiet"],
                    check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
     return tmp / "demo" / "uh60_flight"
 
@@ -75,12 +79,16 @@ CPU = {}   # run_cli's last CPU time (user + sys of the child), by bag
 
 
 def run_cli(bag: Path, out: Path, env=None) -> float:
-    """Wall time of the evaluator command on bag; its CPU time goes to CPU[bag] (on a loaded
-    machine wall time includes waiting for a core, CPU time does not)."""
+    """Return the wall time of the evaluator command on bag.
+
+    Its CPU time goes to CPU[bag] (on a loaded machine wall time includes waiting for a core, CPU
+    time does not).
+    """
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir()
-    cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(bag), "-o", str(out / "out"),
-           "--params", str(ROOT / "config" / "uh60.yaml"), "--csv", str(out / "out.csv"), "--quiet"]
+    cmd = [str(Path(sys.executable).parent / "rotor-dynamics-eval"), str(bag),
+           "-o", str(out / "out"), "--params", str(ROOT / "config" / "uh60.yaml"),
+           "--csv", str(out / "out.csv"), "--quiet"]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run(cmd, check=True, env=env)
@@ -96,7 +104,8 @@ def in_process(bag: Path, out: Path) -> dict[str, float]:
 
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir()
-    s = evaluate_bags([bag], out / "out", load_parameters([str(ROOT / "config" / "uh60.yaml")], {}),
+    s = evaluate_bags([bag], out / "out",
+                      load_parameters([str(ROOT / "config" / "uh60.yaml")], {}),
                       csv=out / "out.csv")
     return dict(s.phases, total=s.wall_time)
 
@@ -106,17 +115,20 @@ def kernel_table(repeats: int) -> None:
     from rotor_dynamics.core import kernel as K
     from rotor_dynamics.core.rotor import Rotor
 
-    print("\nkernel.integrate per RK4 step (4 right-hand sides), us  [ns per blade-element evaluation]")
+    print("\nkernel.integrate per RK4 step (4 right-hand sides), us  "
+          "[ns per blade-element evaluation]")
     els = (10, 20, 40, 80)
     print("blades " + "".join(f"{e:>18d} el" for e in els))
     for nb in range(2, 8):
         cells = []
         for ne in els:
-            r = Rotor(load_parameters([str(ROOT / "config" / "uh60.yaml")], {"num_blades": nb, "num_elements": ne}))
+            r = Rotor(load_parameters([str(ROOT / "config" / "uh60.yaml")],
+                                      {"num_blades": nb, "num_elements": ne}))
             y = r.initial_state(0.3)
             y[:nb] = 0.05
             u = np.zeros(K.NU)
-            u[K.U_OM], u[K.U_TH0], u[K.U_V], u[K.U_G + 2], u[K.U_B1S] = 27.0, 0.15, 30.0, 9.80665, -0.03
+            u[K.U_OM], u[K.U_TH0], u[K.U_V], u[K.U_G + 2], u[K.U_B1S] = (
+                27.0, 0.15, 30.0, 9.80665, -0.03)
             n = 309
             U = np.tile(u, (2 * n + 1, 1))
             dt = r.time_step(27.0)
@@ -154,15 +166,18 @@ def jsbsim_cost(seconds: float, repeats: int) -> float | None:
         ts.append(time.perf_counter() - t)
         frames = n
     cost = statistics.median(ts) / seconds * 1e3
-    print(f"\nJSBSim {jsbsim.__version__} ah1s, {seconds:.1f} s simulated at dt = {dt * 1e3:.2f} ms ({frames} frames): "
+    print(f"\nJSBSim {jsbsim.__version__} ah1s, {seconds:.1f} s simulated at "
+          f"dt = {dt * 1e3:.2f} ms ({frames} frames): "
           f"{cost:.3f} ms per simulated second ({1000 / cost:.0f}x real time)")
     return cost
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--bag", type=Path, default=None, help="long input bag (default: the demo flight)")
-    ap.add_argument("--short", type=float, default=10.0, help="seconds of the long bag in the short one")
+    ap.add_argument("--bag", type=Path, default=None,
+                    help="long input bag (default: the demo flight)")
+    ap.add_argument("--short", type=float, default=10.0,
+                    help="seconds of the long bag in the short one")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-cold", action="store_true")
     ap.add_argument("--no-jsbsim", action="store_true")
@@ -185,20 +200,27 @@ def main(argv=None) -> int:
         Tl, Ts = statistics.median(tl), statistics.median(tsh)
         cost = (Tl - Ts) / (d_long - d_short)
         cpu_cost = (statistics.median(cl) - statistics.median(csh)) / (d_long - d_short)
-        print("\nrotor-dynamics-eval --params config/uh60.yaml --csv (4 blades x 20 elements, Pitt-Peters, RK4 at 5 deg)")
-        print(f"  long  bag {d_long:6.2f} s simulated: {Tl:6.3f} s wall (median of {args.repeats})")
+        print("\nrotor-dynamics-eval --params config/uh60.yaml --csv "
+              "(4 blades x 20 elements, Pitt-Peters, RK4 at 5 deg)")
+        print(f"  long  bag {d_long:6.2f} s simulated: {Tl:6.3f} s wall "
+              f"(median of {args.repeats})")
         print(f"  short bag {d_short:6.2f} s simulated: {Ts:6.3f} s wall")
-        print(f"  => {cost * 1e3:.2f} ms wall per simulated second = {1 / cost:.0f}x real time (target >= 100x, <= 10 ms)")
-        print(f"     ({cpu_cost * 1e3:.2f} ms CPU, user + sys, per simulated second = {1 / cpu_cost:.0f}x)")
+        print(f"  => {cost * 1e3:.2f} ms wall per simulated second = {1 / cost:.0f}x real time "
+              f"(target >= 100x, <= 10 ms)")
+        print(f"     ({cpu_cost * 1e3:.2f} ms CPU, user + sys, per simulated second "
+              f"= {1 / cpu_cost:.0f}x)")
         warm = Ts - d_short * cost
         print(f"  start-up (intercept), warm numba cache: {warm:.2f} s")
         if not args.no_cold:
             cold = []
             for _ in range(max(1, min(2, args.repeats))):
                 cache = tempfile.mkdtemp(prefix="numba-cold-", dir=tmp)
-                cold.append(run_cli(short_bag, tmp / "o", env=dict(os.environ, NUMBA_CACHE_DIR=cache)))
-            print(f"  start-up, cold (empty NUMBA_CACHE_DIR, every kernel compiled): {statistics.median(cold) - d_short * cost:.2f} s")
-        # per phase, in process (no process start-up); the difference long - short per simulated second
+                cold.append(run_cli(short_bag, tmp / "o",
+                                    env=dict(os.environ, NUMBA_CACHE_DIR=cache)))
+            print(f"  start-up, cold (empty NUMBA_CACHE_DIR, every kernel compiled): "
+                  f"{statistics.median(cold) - d_short * cost:.2f} s")
+        # per phase, in process (no process start-up); the difference long - short per
+        # simulated second
         in_process(short_bag, tmp / "o")
         pl, ps = [], []
         for _ in range(args.repeats):
@@ -208,9 +230,11 @@ def main(argv=None) -> int:
         for k in ("read", "compute", "bag", "csv", "total"):
             a = statistics.median(p[k] for p in pl)
             b = statistics.median(p[k] for p in ps)
-            print(f"    {k:8s} {(a - b) / (d_long - d_short) * 1e3:7.3f} ms   (short bag alone {b * 1e3:7.1f} ms)")
+            print(f"    {k:8s} {(a - b) / (d_long - d_short) * 1e3:7.3f} ms   "
+                  f"(short bag alone {b * 1e3:7.1f} ms)")
         kern = kernel_share(long_bag, args.repeats)
-        print(f"    of compute, the kernel (integrate_block alone on the same rows): {kern:.3f} ms")
+        print(f"    of compute, the kernel (integrate_block alone on the same rows): "
+              f"{kern:.3f} ms")
         if not args.no_table:
             kernel_table(args.repeats)
         if not args.no_jsbsim:
@@ -224,7 +248,10 @@ def main(argv=None) -> int:
 
 
 def kernel_share(bag: Path, repeats: int) -> float:
-    """ms per simulated second of kernel.integrate_block on the rows the evaluator builds for the bag."""
+    """Return the cost of kernel.integrate_block in ms per simulated second.
+
+    Measured on the rows the evaluator builds for the bag.
+    """
     from rotor_dynamics import pipeline as P
     from rotor_dynamics.core import kernel as K
 
