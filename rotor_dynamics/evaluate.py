@@ -1,4 +1,4 @@
-"""rotor-dynamics-eval: run the rotor over recorded ROS 2 bags, offline, without ROS (DESIGN §6).
+"""rotor-dynamics-eval: run the rotor over recorded ROS 2 bags offline, without ROS (DESIGN §6).
 
     rotor-dynamics-eval INPUT_BAG [INPUT_BAG ...] -o OUTPUT_BAG [--params FILE ...]
         [--set NAME=VALUE ...] [--odom-topic /odom] [--imu-topic /imu]
@@ -36,10 +36,11 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from .bagio import (  # noqa: F401 - names of rotor_dynamics.evaluate that callers use
-    ArrayStream, _write_messages, read_side_inputs, read_streams, WIND_TYPE, DEFAULT_TOPICS, INPUT_TYPES, KIND_ORDER, NS, STATES_TYPE, WRENCH_TYPE, CdrRefused, EvalError, Inputs,
-    Progress, _Staging, _bag_order_messages, _decode, _decode_stream, _fast, _messages, _names, _one_line,
-    _open_reader, _parse, _serialize_all, _templates, _typestore, _write_bag, canonical_type, check_namespace,
-    check_outputs, read_inputs, stamp_ns, topic_name)
+    ArrayStream, _write_messages, read_side_inputs, read_streams, WIND_TYPE, DEFAULT_TOPICS,
+    INPUT_TYPES, KIND_ORDER, NS, STATES_TYPE, WRENCH_TYPE, CdrRefused, EvalError, Inputs, Progress,
+    _Staging, _bag_order_messages, _decode, _decode_stream, _fast, _messages, _names, _one_line,
+    _open_reader, _parse, _serialize_all, _templates, _typestore, _write_bag, canonical_type,
+    check_namespace, check_outputs, read_inputs, stamp_ns, topic_name)
 
 PROG = "rotor-dynamics-eval"
 
@@ -53,8 +54,10 @@ class Summary:
     outputs: int = 0
     first_ns: int | None = None
     last_ns: int | None = None
-    read: dict[str, int] = field(default_factory=lambda: {**{k: 0 for k in INPUT_TYPES}, "wind": 0})
-    skipped: dict[str, int] = field(default_factory=lambda: {**{k: 0 for k in INPUT_TYPES}, "wind": 0})
+    read: dict[str, int] = field(
+        default_factory=lambda: {**{k: 0 for k in INPUT_TYPES}, "wind": 0})
+    skipped: dict[str, int] = field(
+        default_factory=lambda: {**{k: 0 for k in INPUT_TYPES}, "wind": 0})
     undecodable: int = 0
     bad_stamps: dict[str, int] = field(default_factory=dict)   # header stamps refused (outlying)
     unstamped: dict[str, int] = field(default_factory=dict)
@@ -67,9 +70,10 @@ class Summary:
     wall_time: float = 0.0
     topics: dict[str, str] = field(default_factory=dict)
     columns: list[str] = field(default_factory=list)
-    table: np.ndarray | None = None       # one row per output, `columns` (stamp_ns as float: use `stamps`)
+    # one row per output, `columns` (stamp_ns as float: use `stamps`)
+    table: np.ndarray | None = None
     stamps: np.ndarray | None = None      # exact output stamps, int64 ns
-    phases: dict[str, float] = field(default_factory=dict)   # wall s: read, compute, bag, csv, plot
+    phases: dict[str, float] = field(default_factory=dict)  # wall s: read, compute, bag, csv, plot
 
     @property
     def skipped_total(self) -> int:
@@ -78,28 +82,32 @@ class Summary:
     def line(self, output: str) -> str:
         span = 0.0 if self.first_ns is None else (self.last_ns - self.first_ns) / NS
         parts = [f"{PROG}: wrote {self.outputs} outputs ({span:.3f} s) to {output}",
-                 "read " + ", ".join(f"{k} {v}" for k, v in self.read.items() if v or k in ("odom", "imu", "controls"))]
+                 "read " + ", ".join(f"{k} {v}" for k, v in self.read.items()
+                                     if v or k in ("odom", "imu", "controls"))]
         skipped = [f"{k} {v}" for k, v in self.skipped.items() if v]
         if self.undecodable:
             skipped.append(f"undecodable {self.undecodable}")
         if any(self.bad_stamps.values()):
             skipped.append(f"bad stamps {sum(self.bad_stamps.values())}: "
                            + ", ".join(f"{k} {v}" for k, v in self.bad_stamps.items() if v))
-        parts.append(f"skipped {self.skipped_total} non-finite/bad messages" + (f" ({', '.join(skipped)})" if skipped else ""))
+        parts.append(f"skipped {self.skipped_total} non-finite/bad messages"
+                     + (f" ({', '.join(skipped)})" if skipped else ""))
         if self.resets:
             parts.append(f"{self.resets} integration resets")
         if self.time_jumps:
             parts.append(f"{self.time_jumps} time jumps")
         if self.wind_refused:
-            parts.append(f"of those, wind {self.wind_refused} in a frame that is not the odometry's")
+            parts.append(f"of those, wind {self.wind_refused} in a frame that is not the "
+                         "odometry's")
         if self.stale_spans:
-            parts.append(f"skipped {self.stale_spans} stale spans ({self.stale_ns / NS:.3f} s without fresh inputs)")
+            parts.append(f"skipped {self.stale_spans} stale spans "
+                         f"({self.stale_ns / NS:.3f} s without fresh inputs)")
         return "; ".join(parts)
 
 
 # -- small helpers -------------------------------------------------------------------------
 def parse_set(items: Iterable[str]) -> dict[str, Any]:
-    """`NAME=VALUE` pairs, VALUE parsed as a YAML scalar or list (validated later by the schema)."""
+    """Parse `NAME=VALUE` pairs, VALUE as a YAML scalar or list (validated later by the schema)."""
     import yaml
 
     out: dict[str, Any] = {}
@@ -114,7 +122,9 @@ def parse_set(items: Iterable[str]) -> dict[str, Any]:
             raise EvalError(f"--set {name}: cannot parse {text!r} as a YAML value") from None
         if isinstance(value, str):   # YAML 1.1 reads 1.0e6 and 1e6 (no exponent sign) as strings
             try:
-                value = float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "infinity") else value
+                value = (float(value)
+                         if value.strip().lower() not in ("nan", "inf", "-inf", "infinity")
+                         else value)
             except ValueError:
                 pass
         out[name] = value
@@ -137,8 +147,9 @@ def _concat(blocks):
     from .pipeline import OutputBlock
 
     cat = lambda name: np.concatenate([getattr(b, name) for b in blocks])  # noqa: E731
-    return OutputBlock(cat("stamps"), cat("force"), cat("moment"), blocks[0].names, cat("positions"),
-                       cat("velocities"), cat("thrust"), cat("torque"), cat("power"), cat("inflow"), cat("coning"))
+    return OutputBlock(cat("stamps"), cat("force"), cat("moment"), blocks[0].names,
+                       cat("positions"), cat("velocities"), cat("thrust"), cat("torque"),
+                       cat("power"), cat("inflow"), cat("coning"))
 
 
 def _select(res, ok):
@@ -146,8 +157,9 @@ def _select(res, ok):
 
     if np.all(ok):
         return res
-    return OutputBlock(res.stamps[ok], res.force[ok], res.moment[ok], res.names, res.positions[ok], res.velocities[ok],
-                       res.thrust[ok], res.torque[ok], res.power[ok], res.inflow[ok], res.coning[ok])
+    return OutputBlock(res.stamps[ok], res.force[ok], res.moment[ok], res.names,
+                       res.positions[ok], res.velocities[ok], res.thrust[ok], res.torque[ok],
+                       res.power[ok], res.inflow[ok], res.coning[ok])
 
 
 def _table(res, N: int) -> np.ndarray:
@@ -180,8 +192,11 @@ MAX_STAMP_NS = (2**31 - 1) * NS + NS - 1   # the latest stamp a builtin_interfac
 
 
 def fresh_intervals(stamps: np.ndarray, timeout_ns: int) -> tuple[np.ndarray, np.ndarray]:
-    """The instants t (ns) at which a topic with these (sorted) stamps is fresh, i.e. has a sample
-    stamped in [t − timeout, t], as disjoint half-open intervals [a, b): (a, b) arrays."""
+    """Return the instants t (ns) at which a topic with these (sorted) stamps is fresh.
+
+    Fresh at t: the topic has a sample stamped in [t − timeout, t]. The instants come as disjoint
+    half-open intervals [a, b): (a, b) arrays.
+    """
     s = np.asarray(stamps, np.int64)
     if not s.size:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -191,8 +206,10 @@ def fresh_intervals(stamps: np.ndarray, timeout_ns: int) -> tuple[np.ndarray, np
 
 def intersect_intervals(pairs: Sequence[tuple[np.ndarray, np.ndarray]]
                         ) -> tuple[np.ndarray, np.ndarray]:
-    """The intersection of several sets of disjoint half-open intervals, by one sweep over their
-    ends (O(n log n) in the number of intervals)."""
+    """Intersect several sets of disjoint half-open intervals.
+
+    One sweep over their ends (O(n log n) in the number of intervals).
+    """
     n = len(pairs)
     t = np.concatenate([x for a, b in pairs for x in (a, b)])
     d = np.concatenate([x for a, b in pairs
@@ -205,8 +222,9 @@ def intersect_intervals(pairs: Sequence[tuple[np.ndarray, np.ndarray]]
 
 def output_spans(streams: dict, rate: float,
                  input_timeout: float) -> tuple[list[tuple[int, int]], int, int]:
-    """Output instants where every gating topic is fresh (docs/offline.md): runs of grid indices
-    [(k0, k1)], and the stale spans between them (count, total ns).
+    """Return the output instants where every gating topic is fresh (docs/offline.md).
+
+    Returns the runs of grid indices [(k0, k1)] and the stale spans between them (count, total ns).
 
     The gating topics are the motion/sensor topics present (`GATING`); controls, a setpoint stream
     often recorded only on change, are held without limit and gate nothing (they gate only a bag
@@ -215,7 +233,8 @@ def output_spans(streams: dict, rate: float,
     stale rule), and t lies between the first input stamp and the last gating sample of its
     stretch of fresh data (so a dropout shorter than input_timeout is held through, a longer
     one is skipped from its last sample to the next first one), within what a ROS Time holds,
-    [0, 2**31 s). The work is bounded by the number of messages, never by the stamps' span."""
+    [0, 2**31 s). The work is bounded by the number of messages, never by the stamps' span.
+    """
     from .bagio import admissible_rows
 
     gating = [k for k in GATING if k in streams] or list(streams)
@@ -236,8 +255,11 @@ def output_spans(streams: dict, rate: float,
 
 def fresh_interval_stream(heads: Iterable[tuple[np.ndarray, np.ndarray]], timeout_ns: int,
                           controls: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """`fresh_intervals` of the admissible stamps of a sorted stream given page by page
-    ((stamps, admissible) pairs; for controls every stamp counts): the same intervals."""
+    """Return `fresh_intervals` of the admissible stamps of a sorted stream given page by page.
+
+    The pages are (stamps, admissible) pairs (for controls every stamp counts); the intervals are
+    the same as those of the whole stream.
+    """
     starts, ends = [], []
     prev = None
     for t, adm in heads:
@@ -248,7 +270,8 @@ def fresh_interval_stream(heads: Iterable[tuple[np.ndarray, np.ndarray]], timeou
         first = prev is None or int(s[0]) - prev > timeout_ns
         new = np.r_[first, gap]
         starts.append(s[new])
-        before = np.r_[prev if prev is not None else 0, s[:-1]][new]   # the sample before each start
+        # the sample before each start
+        before = np.r_[prev if prev is not None else 0, s[:-1]][new]
         ends.append(before[1:] if prev is None else before)
         prev = int(s[-1])
     if prev is None:
@@ -263,7 +286,8 @@ def output_spans_stream(streams: dict, rate: float,
 
     The freshness intervals need one pass over each gating stream; the end of each stretch (its
     last gating sample) a second pass that looks up, per stretch end b, the last admissible
-    gating stamp before b (the largest over the topics)."""
+    gating stamp before b (the largest over the topics).
+    """
     gating = [k for k in GATING if k in streams] or list(streams)
     timeout = int(round(input_timeout * NS))
     pairs = [fresh_interval_stream(streams[k].heads(), timeout, k == "controls") for k in gating]
@@ -284,7 +308,7 @@ def output_spans_stream(streams: dict, rate: float,
 
 
 def _spans_on_grid(a, b, lo: int, rate: float) -> tuple[list[tuple[int, int]], int, int]:
-    """Runs of grid indices inside the stretches [a, b) (output_spans' last step)."""
+    """Return the runs of grid indices inside the stretches [a, b) (output_spans' last step)."""
     from .pipeline import grid_index
 
     hi = MAX_STAMP_NS
@@ -310,12 +334,15 @@ PLOT_ROWS = 20_000   # the plot holds at most about this many outputs (decimated
 
 
 class _Outputs:
-    """Where each block of outputs goes: the bag (opened at once), the CSV, the plot's rows
-    (decimated to about PLOT_ROWS of `expected`) and, if asked, the whole table in memory."""
+    """The evaluator's output sinks, fed block by block.
 
-    def __init__(self, bag: Path, storage: str, namespace: str, frame_id: str, N: int, expected: int,
-                 csv: Path | None, plot: bool, keep: bool, tf_params: dict | None = None,
-                 on_block=None) -> None:
+    Where each block of outputs goes: the bag (opened at once), the CSV, the plot's rows
+    (decimated to about PLOT_ROWS of `expected`) and, if asked, the whole table in memory.
+    """
+
+    def __init__(self, bag: Path, storage: str, namespace: str, frame_id: str, N: int,
+                 expected: int, csv: Path | None, plot: bool, keep: bool,
+                 tf_params: dict | None = None, on_block=None) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.ts = _typestore()
@@ -325,8 +352,10 @@ class _Outputs:
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self.writer = Writer(bag, version=9, storage_plugin=plugin)
         self.writer.open()
-        self.cw = self.writer.add_connection(topic_name(namespace, "hub_wrench"), WRENCH_TYPE, typestore=self.ts)
-        self.cs = self.writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE, typestore=self.ts)
+        self.cw = self.writer.add_connection(topic_name(namespace, "hub_wrench"), WRENCH_TYPE,
+                                             typestore=self.ts)
+        self.cs = self.writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE,
+                                             typestore=self.ts)
         self.tf = None
         if tf_params is not None:   # DESIGN §10: /robot_description, /tf_static, /tf of the blades
             from . import urdf
@@ -338,11 +367,14 @@ class _Outputs:
                 self.model = urdf.robot_model(tf_params, namespace=namespace)
             except ValueError as exc:
                 raise EvalError(f"--tf: {exc}") from None
-            self.crd = self.writer.add_connection(topic_name(namespace, "robot_description"), STRING_TYPE,
-                                                  typestore=self.ts, offered_qos_profiles=latched_qos())
-            self.cst = self.writer.add_connection(topic_name(namespace, "tf_static"), TF_TYPE, typestore=self.ts,
+            self.crd = self.writer.add_connection(topic_name(namespace, "robot_description"),
+                                                  STRING_TYPE, typestore=self.ts,
                                                   offered_qos_profiles=latched_qos())
-            self.tf = self.writer.add_connection(topic_name(namespace, "tf"), TF_TYPE, typestore=self.ts)
+            self.cst = self.writer.add_connection(topic_name(namespace, "tf_static"), TF_TYPE,
+                                                  typestore=self.ts,
+                                                  offered_qos_profiles=latched_qos())
+            self.tf = self.writer.add_connection(topic_name(namespace, "tf"), TF_TYPE,
+                                                 typestore=self.ts)
         self.csv = open(csv, "w", newline="") if csv is not None else None
         if self.csv is not None:
             self.csv.write(",".join(self.columns) + "\n")
@@ -390,7 +422,9 @@ class _Outputs:
         from .bagio import STRING_TYPE, TF_TYPE, tf_message
 
         text = urdf.build_urdf(self.tf_params, namespace=self.namespace)
-        self.writer.write(self.crd, t, bytes(self.ts.serialize_cdr(self.ts.types[STRING_TYPE](data=text), STRING_TYPE)))
+        self.writer.write(
+            self.crd, t,
+            bytes(self.ts.serialize_cdr(self.ts.types[STRING_TYPE](data=text), STRING_TYPE)))
         fixed = urdf.fixed_transforms(self.tf_params, namespace=self.namespace)
         msg = tf_message(self.ts, fixed, None, *divmod(t, NS))
         self.writer.write(self.cst, t, bytes(self.ts.serialize_cdr(msg, TF_TYPE)))
@@ -422,11 +456,13 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
                   topics: dict[str, str] | None = None, explicit_topics: Iterable[str] = (),
                   namespace: str = "", storage: str = "mcap", csv: str | Path | None = None,
                   plot: str | Path | None = None, progress: Progress | None = None,
-                  plot_title: str | None = None, plot_phases: Sequence[tuple[float, float, str]] = (),
+                  plot_title: str | None = None,
+                  plot_phases: Sequence[tuple[float, float, str]] = (),
                   keep_table: bool = True, chunk_messages: int | None = None,
                   in_memory: bool = False, tf: bool = False, on_block=None) -> Summary:
-    """The evaluator as a function (the demo and the tests use it; `main` is a thin wrapper).
+    """Run the rotor over the input bags and write the output bag; return a `Summary`.
 
+    The evaluator as a function (the demo and the tests use it; `main` is a thin wrapper).
     `params` is a validated parameter dict (`config.load_parameters`). Raises `EvalError`.
     Streams: the inputs are read `chunk_messages` at a time (`bagio.read_streams`, default
     `bagio.CHUNK_MESSAGES`) and the outputs written block by block; `keep_table` keeps the
@@ -459,27 +495,33 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
         if in_memory:
             data = read_inputs(inputs, tops, set(explicit_topics), summary, progress)
             streams = {k: ArrayStream(k, st) for k, st in data.streams.items()}
-            spans_of = lambda: output_spans(data.streams, rate, pipeline.params["input_timeout"])  # noqa: E731
+
+            def spans_of():
+                return output_spans(data.streams, rate, pipeline.params["input_timeout"])
         else:
-            streams = read_streams(inputs, tops, set(explicit_topics), summary, progress, staging.dirs[0],
-                                   chunk_messages)
-            spans_of = lambda: output_spans_stream(streams, rate, pipeline.params["input_timeout"])  # noqa: E731
+            streams = read_streams(inputs, tops, set(explicit_topics), summary, progress,
+                                   staging.dirs[0], chunk_messages)
+
+            def spans_of():
+                return output_spans_stream(streams, rate, pipeline.params["input_timeout"])
         summary.phases["read"] = time.perf_counter() - mark
         mark = time.perf_counter()
-        pipeline.hold_inputs()          # inputs are fed a block ahead; advance_many keeps each instant causal
+        # inputs are fed a block ahead; advance_many keeps each instant causal
+        pipeline.hold_inputs()
         rate = pipeline.params["publish_rate"]
         N = pipeline.rotor.N
         spans, summary.stale_spans, summary.stale_ns = spans_of()
         n_out = sum(k1 - k0 + 1 for k0, k1 in spans)
-        sink = _Outputs(staging.temp(0), storage, namespace, pipeline.params["hub_frame_id"], N, n_out,
-                        csv_p and staging.temp(1), plot_p is not None, keep_table,
+        sink = _Outputs(staging.temp(0), storage, namespace, pipeline.params["hub_frame_id"], N,
+                        n_out, csv_p and staging.temp(1), plot_p is not None, keep_table,
                         pipeline.params if tf else None, on_block)
 
         # the wind (DESIGN §8) is read whole and never gates an output; the odometry's frame
         # ids resolve its frame (world or body)
         side = read_side_inputs(inputs, wind_topic, tops["odom"],
                                 "wind" in set(explicit_topics))
-        summary.read["wind"], summary.undecodable = side.wind_read, summary.undecodable + side.wind_undecodable
+        summary.read["wind"], summary.undecodable = (side.wind_read,
+                                                     summary.undecodable + side.wind_undecodable)
         if side.odom_frames is not None:
             pipeline.set_odometry_frames(*side.odom_frames)
         wind_fed = [0]
@@ -493,7 +535,8 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
                 if kind == "controls":
                     summary.skipped[kind] += pipeline.add_controls_many(t, list(body[0]))
                 elif kind == "odom":   # the position gives the hub height (ground effect)
-                    summary.skipped[kind] += pipeline.add_many(kind, t, *body[:3], position=body[3])
+                    summary.skipped[kind] += pipeline.add_many(kind, t, *body[:3],
+                                                               position=body[3])
                 else:
                     summary.skipped[kind] += pipeline.add_many(kind, t, *body)
             if side.wind is not None:
@@ -501,21 +544,26 @@ def evaluate_bags(inputs: Sequence[str | Path], output: str | Path, params: dict
                 a, b = wind_fed[0], int(np.searchsorted(wt, limit, side="right"))
                 if b > a:
                     wind_fed[0] = b
-                    summary.skipped["wind"] += pipeline.add_many("wind", wt[a:b], wv[a:b], frame_id=wf[a:b])
+                    summary.skipped["wind"] += pipeline.add_many("wind", wt[a:b], wv[a:b],
+                                                                 frame_id=wf[a:b])
 
         done = 0
         for k0, k1 in spans:
             k = k0
             while k <= k1:
-                kb = k if k == k0 else min(k1, k + BLOCK - 1)   # a span's first instant alone, as at the start
+                # a span's first instant alone, as at the start
+                kb = k if k == k0 else min(k1, k + BLOCK - 1)
                 ts = [grid_time(kk, rate) for kk in range(k, kb + 1)]
                 feed_until(ts[-1])
-                if k == k0:   # no integration through the stale span before it (after feeding the
-                    pipeline.resume_at(ts[0])   # messages in it, which would otherwise look rewound)
+                # no integration through the stale span before it (after feeding the messages in
+                # it, which would otherwise look rewound)
+                if k == k0:
+                    pipeline.resume_at(ts[0])
                 res = pipeline.advance_many(ts)
                 pipeline.trim_inputs()
                 ok = (np.all(np.isfinite(res.force), 1) & np.all(np.isfinite(res.moment), 1)
-                      & np.all(np.isfinite(res.positions), 1) & np.all(np.isfinite(res.velocities), 1))
+                      & np.all(np.isfinite(res.positions), 1)
+                      & np.all(np.isfinite(res.velocities), 1))
                 sink.add(_select(res, ok))   # as the node: a non-finite output is not published
                 done += kb - k + 1
                 k = kb + 1
@@ -574,24 +622,36 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog=PROG, description="Run the rotor_dynamics core over recorded ROS 2 bags (no ROS needed) "
-                 "and write /hub_wrench and /blade_states to a new bag.")
-    ap.add_argument("inputs", nargs="+", metavar="INPUT_BAG", help="input bag directories or files (sqlite3 or mcap)")
-    ap.add_argument("-o", "--output", required=True, metavar="OUTPUT_BAG", help="output bag (must not exist)")
+    ap = _Parser(prog=PROG,
+                 description="Run the rotor_dynamics core over recorded ROS 2 bags "
+                 "(no ROS needed) and write /hub_wrench and /blade_states to a new bag.")
+    ap.add_argument("inputs", nargs="+", metavar="INPUT_BAG",
+                    help="input bag directories or files (sqlite3 or mcap)")
+    ap.add_argument("-o", "--output", required=True, metavar="OUTPUT_BAG",
+                    help="output bag (must not exist)")
     ap.add_argument("--params", action="append", default=[], metavar="FILE",
-                    help="ROS 2 parameter file (repeatable, later wins); a shipped name such as uh60 also works")
+                    help="ROS 2 parameter file (repeatable, later wins); "
+                    "a shipped name such as uh60 also works")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
-                    help="override one parameter (YAML value, e.g. --set azimuth_step=0.1 --set hub_position=[0,0,1.7])")
+                    help="override one parameter (YAML value, e.g. --set azimuth_step=0.1 "
+                    "--set hub_position=[0,0,1.7])")
     for kind, topic in DEFAULT_TOPICS.items():
-        ap.add_argument(f"--{kind}-topic", default=None, metavar="TOPIC", help=f"{INPUT_TYPES[kind]} input (default {topic})")
+        ap.add_argument(f"--{kind}-topic", default=None, metavar="TOPIC",
+                        help=f"{INPUT_TYPES[kind]} input (default {topic})")
     ap.add_argument("--wind-topic", default=None, metavar="TOPIC",
-                    help=f"{WIND_TYPE} input, air velocity over the ground (default /wind; optional)")
-    ap.add_argument("--namespace", default="", metavar="NS", help="write /NS/hub_wrench and /NS/blade_states")
-    ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"), help="output storage (default mcap)")
-    ap.add_argument("--csv", default=None, metavar="FILE", help="also write a table, one row per output")
-    ap.add_argument("--plot", default=None, metavar="FILE", help="also write a PNG overview (needs matplotlib)")
+                    help=f"{WIND_TYPE} input, air velocity over the ground "
+                    "(default /wind; optional)")
+    ap.add_argument("--namespace", default="", metavar="NS",
+                    help="write /NS/hub_wrench and /NS/blade_states")
+    ap.add_argument("--storage", default="mcap", choices=("mcap", "sqlite3"),
+                    help="output storage (default mcap)")
+    ap.add_argument("--csv", default=None, metavar="FILE",
+                    help="also write a table, one row per output")
+    ap.add_argument("--plot", default=None, metavar="FILE",
+                    help="also write a PNG overview (needs matplotlib)")
     ap.add_argument("--tf", action="store_true",
-                    help="also write /robot_description (the URDF), /tf_static and /tf of the blade frames")
+                    help="also write /robot_description (the URDF), /tf_static and /tf of the "
+                    "blade frames")
     ap.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     return ap
 
@@ -604,7 +664,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         overrides = parse_set(args.overrides)
         # outputs first: an existing output is refused before anything else is looked at
-        check_outputs(Path(args.output), [Path(args.csv) if args.csv else None, Path(args.plot) if args.plot else None],
+        check_outputs(Path(args.output),
+                      [Path(args.csv) if args.csv else None,
+                       Path(args.plot) if args.plot else None],
                       [Path(p) for p in args.inputs])
         if args.plot:
             if importlib.util.find_spec("matplotlib") is None:
@@ -618,10 +680,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         topics["wind"] = args.wind_topic or "/wind"
         if args.wind_topic:
             explicit.add("wind")
-        summary = evaluate_bags(args.inputs, args.output, params, topics=topics, explicit_topics=explicit,
-                                namespace=args.namespace, storage=args.storage, csv=args.csv, plot=args.plot,
-                                progress=Progress(enabled=False if args.quiet else None), keep_table=False,
-                                tf=args.tf)
+        summary = evaluate_bags(args.inputs, args.output, params, topics=topics,
+                                explicit_topics=explicit, namespace=args.namespace,
+                                storage=args.storage, csv=args.csv, plot=args.plot,
+                                progress=Progress(enabled=False if args.quiet else None),
+                                keep_table=False, tf=args.tf)
     except EvalError as exc:
         sys.stderr.write(f"{PROG}: error: {exc}\n")
         return 1
@@ -636,7 +699,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.quiet or summary.skipped_total or summary.resets:
         sys.stderr.write(summary.line(args.output) + "\n")
     if summary.unknown_joints and not args.quiet:
-        sys.stderr.write(f"{PROG}: warning: ignored unknown control joints: {', '.join(sorted(summary.unknown_joints))}\n")
+        sys.stderr.write(f"{PROG}: warning: ignored unknown control joints: "
+                         f"{', '.join(sorted(summary.unknown_joints))}\n")
     return 0
 
 
