@@ -2,10 +2,10 @@
 
 Reading: rosbags' AnyReader over sqlite3 and mcap bags, messages in bag (record-time) order with
 ties across bags in the order the bags were given (`_bag_order_messages`); the input fields read
-straight from little-endian CDR bytes, vectorized per layout with numpy (`_decode_stream`), rosbags'
-deserializer for anything unusual; `pkg/Type` schema names read as `pkg/msg/Type`
-(`canonical_type`). Writing: `/hub_wrench` and `/blade_states` filled into CDR templates with numpy
-(checked against rosbags' own bytes), under a temporary name moved into place when complete
+straight from little-endian CDR bytes, vectorized per layout with numpy (`_decode_stream`),
+rosbags' deserializer for anything unusual; `pkg/Type` schema names read as `pkg/msg/Type`
+(`canonical_type`). Writing: `/hub_wrench` and `/blade_states` filled into CDR templates with
+numpy (checked against rosbags' own bytes), under a temporary name moved into place when complete
 (`_Staging`, `check_outputs`). Nothing here imports rclpy.
 """
 from __future__ import annotations
@@ -42,7 +42,6 @@ class EvalError(Exception):
     """A bad input or output, reported as one line and a non-zero exit status."""
 
 
-
 def topic_name(namespace: str, name: str) -> str:
     ns = namespace.strip().strip("/")
     return f"/{ns}/{name}" if ns else f"/{name}"
@@ -53,13 +52,16 @@ def check_namespace(namespace: str) -> None:
     if not ns:
         return
     for part in ns.split("/"):
-        if not part or not (part[0].isalpha() or part[0] == "_") or not all(c.isalnum() or c == "_" for c in part):
+        if (not part or not (part[0].isalpha() or part[0] == "_")
+                or not all(c.isalnum() or c == "_" for c in part)):
             raise EvalError(f"--namespace {namespace!r} is not a valid ROS namespace")
 
 
 def canonical_type(msgtype: str) -> str:
-    """`pkg/Type` (the short form of ROS 2 tools, Foxglove and mcap's examples) as `pkg/msg/Type`;
-    anything else unchanged."""
+    """Return a `pkg/Type` schema name as `pkg/msg/Type`; anything else unchanged.
+
+    `pkg/Type` is the short form of ROS 2 tools, Foxglove and mcap's examples.
+    """
     parts = msgtype.split("/")
     if len(parts) == 2 and all(parts):
         return f"{parts[0]}/msg/{parts[1]}"
@@ -105,9 +107,11 @@ class Progress:
 # -- reading -----------------------------------------------------------------------------
 @dataclass
 class Inputs:
-    """Decoded input messages per topic kind, each sorted by header stamp (ties: recording order):
-    {"t": int64 stamps, "fields": float arrays, one row per message} ("payload": a list of
-    (names, positions, velocities) for controls), only kinds with messages."""
+    """Decoded input messages per topic kind, each sorted by header stamp (ties: recording order).
+
+    `streams`: {"t": int64 stamps, "fields": float arrays, one row per message} ("payload": a list
+    of (names, positions, velocities) for controls), only kinds with messages.
+    """
 
     streams: dict[str, dict]
     first_ns: int
@@ -129,9 +133,12 @@ def _open_reader(paths: Sequence[Path], ts):
 
 
 def _bag_order_messages(reader, conns):
-    """`reader.messages(connections=conns)` with equal bag times in the order the bags were given:
-    AnyReader orders its bags there by memory address, so a tie across bags (the same topic at
-    the same bag time, e.g. overlapping parts) could be fed either way round from run to run."""
+    """Return `reader.messages(connections=conns)` with ties across bags in the bags' order.
+
+    Equal bag times come in the order the bags were given: AnyReader orders its bags there by
+    memory address, so a tie across bags (the same topic at the same bag time, e.g. overlapping
+    parts) could be fed either way round from run to run.
+    """
     owners = []   # as AnyReader.messages: each connection's owner reads its own; here in bag order
     for c in reader.connections:
         if not any(c.owner is o for o in owners):
@@ -162,7 +169,8 @@ def _open_inputs(paths: Sequence[Path], topics: dict[str, str], explicit: set[st
         try:
             reader = _open_reader(paths, ts)
         except Exception as exc:  # noqa: BLE001
-            raise EvalError(f"cannot read bags {', '.join(map(str, paths))}: {_one_line(exc)}") from None
+            raise EvalError(f"cannot read bags {', '.join(map(str, paths))}: "
+                            f"{_one_line(exc)}") from None
     try:
         by_topic: dict[str, list] = {}
         for c in reader.connections:
@@ -176,7 +184,8 @@ def _open_inputs(paths: Sequence[Path], topics: dict[str, str], explicit: set[st
                 continue
             for c in conns:
                 if canonical_type(c.msgtype) != INPUT_TYPES[kind]:
-                    raise EvalError(f"topic {topic} has type {c.msgtype}, expected {INPUT_TYPES[kind]}")
+                    raise EvalError(f"topic {topic} has type {c.msgtype}, "
+                                    f"expected {INPUT_TYPES[kind]}")
             wanted[kind] = conns
         if not wanted:
             listed = ", ".join(topics[k] for k in ("odom", "imu", "controls", "accel"))
@@ -192,7 +201,8 @@ def _records(reader, wanted: dict, paths: Sequence[Path], progress: Progress):
     """(kind, record) of every input message in bag order (`_bag_order_messages`)."""
     conns = [c for cs in wanted.values() for c in cs]
     total = sum(c.msgcount for c in conns)
-    kind_of = {c.topic: k for k, cs in wanted.items() for c in cs}   # by topic: ids repeat across bags
+    # by topic: ids repeat across bags
+    kind_of = {c.topic: k for k, cs in wanted.items() for c in cs}
     seq = 0
     try:
         for rec in _bag_order_messages(reader, conns):
@@ -218,20 +228,24 @@ def read_inputs(paths: Sequence[str | Path], topics: dict[str, str], explicit: s
         for kind, rec in _records(reader, wanted, paths, progress):
             lists[kind].append(rec)
         streams = {}
-        for kind, recs in lists.items():   # ROS 1 bags (AnyReader reads them too) are not CDR: rosbags alone
+        for kind, recs in lists.items():
+            # ROS 1 bags (AnyReader reads them too) are not CDR: rosbags alone
             st = _decode_stream(kind, [r[2] for r in recs], [r[1] for r in recs],
-                                lambda raw, k=kind: reader.deserialize(raw, INPUT_TYPES[k]), summary, direct=reader.is2,
-                                screen=True)
+                                lambda raw, k=kind: reader.deserialize(raw, INPUT_TYPES[k]),
+                                summary, direct=reader.is2, screen=True)
             if st is not None:
                 streams[kind] = st
     finally:
         reader.close()
         progress.close()
     if not streams:
-        raise EvalError(f"no messages on the input topics ({', '.join(summary.topics.values())}) in {_names(paths)}")
+        raise EvalError("no messages on the input topics "
+                        f"({', '.join(summary.topics.values())}) in {_names(paths)}")
     # kinds in the order of their first message (ties: KIND_ORDER), the order they are fed in
-    streams = dict(sorted(streams.items(), key=lambda kv: (int(kv[1]["t"][0]), KIND_ORDER[kv[0]])))
-    return Inputs(streams, min(int(s["t"][0]) for s in streams.values()), max(int(s["t"][-1]) for s in streams.values()))
+    streams = dict(sorted(streams.items(),
+                          key=lambda kv: (int(kv[1]["t"][0]), KIND_ORDER[kv[0]])))
+    return Inputs(streams, min(int(s["t"][0]) for s in streams.values()),
+                  max(int(s["t"][-1]) for s in streams.values()))
 
 
 def _decode(kind: str, msg) -> tuple[int, tuple]:
@@ -259,19 +273,24 @@ _HDR = struct.Struct("<iiI")       # sec, nanosec (as int, checked), frame_id le
 
 class CdrRefused(ValueError):
     """The direct CDR read does not take this message (rosbags decides it)."""
+
+
 _U32 = struct.Struct("<I")
 _WIDTHS = {"odom": (4, 3, 3, 3), "imu": (3, 3), "accel": (3, 3)}   # odom: q, v, ω, position
 
 
 def _u32(raw, pos: int) -> int:
-    """The uint32 at pos; refused past the end."""
+    """Read the uint32 at pos; refused past the end."""
     if pos + 4 > len(raw):
         raise CdrRefused("truncated")
     return _U32.unpack_from(raw, pos)[0]
 
 
 def _string_end(raw, pos: int) -> int:
-    """Position after the CDR string at `pos` (aligned already); checks it decodes as rosbags does."""
+    """Return the position after the CDR string at `pos` (aligned already).
+
+    Checks that the string decodes as rosbags decodes it.
+    """
     n = _u32(raw, pos)
     if n == 0 or pos + 4 + n > len(raw) or raw[pos + 3 + n] != 0:   # rosbags' check_string
         raise CdrRefused("string")
@@ -301,16 +320,20 @@ def _end_ok(raw, end: int) -> None:
 
 
 def _parse(kind: str, raw):
-    """The layout of one message: (stamp ns, float64 arrays [(offset, count)], fields used
-    [(offset, count)] in payload order, joint names or None); raises for anything unusual.
-    The layout depends only on the bytes outside the stamp and the float64 arrays. Refuses
-    (`CdrRefused`, nothing else) anything unusual; every length is checked against the bytes
-    there before it is used."""
+    """Return the layout of one message: its stamp, float64 arrays, fields used and joint names.
+
+    The layout: (stamp ns, float64 arrays [(offset, count)], fields used [(offset, count)] in
+    payload order, joint names or None); raises for anything unusual. The layout depends only on
+    the bytes outside the stamp and the float64 arrays. Refuses (`CdrRefused`, nothing else)
+    anything unusual; every length is checked against the bytes there before it is used.
+    """
     t, pos = _header(raw)
-    if kind == "odom":   # pose (7) + covariance (36) + twist (6) + covariance (36) after child_frame_id
+    if kind == "odom":
+        # pose (7) + covariance (36) + twist (6) + covariance (36) after child_frame_id
         pos = _align(_string_end(raw, _align(pos, 4)), 8)
         _end_ok(raw, pos + 85 * 8)
-        return t, [(pos, 85)], [(pos + 3 * 8, 4), (pos + 43 * 8, 3), (pos + 46 * 8, 3), (pos, 3)], None
+        return (t, [(pos, 85)],
+                [(pos + 3 * 8, 4), (pos + 43 * 8, 3), (pos + 46 * 8, 3), (pos, 3)], None)
     if kind == "imu":    # orientation (4), 9, angular_velocity (3), 9, linear_acceleration (3), 9
         pos = _align(pos, 8)
         _end_ok(raw, pos + 37 * 8)
@@ -355,13 +378,16 @@ def _fast(kind: str, raw):
 
 
 def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct: bool = True):
-    """One kind's messages decoded in recording order: (t int64, fields or None, payload or None,
-    undecodable mask), or None without messages; a zero stamp takes the record time.
+    """Decode one kind's messages in recording order.
+
+    Returns (t int64, fields or None, payload or None, undecodable mask), or None without
+    messages; a zero stamp takes the record time.
 
     Messages of one length whose bytes outside the stamp and the float64 arrays equal those of a
     message `_parse` accepts have its layout: their numbers are read for all at once with numpy.
     Any other message is read alone (`_fast`, else rosbags; only rosbags unless `direct`); one that
-    neither decodes is counted undecodable (and dropped by the caller)."""
+    neither decodes is counted undecodable (and dropped by the caller).
+    """
     n = len(raws)
     if not n:
         return None
@@ -375,9 +401,11 @@ def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct
         todo = np.flatnonzero(lens == L)
         if todo.size < 8:
             continue
-        A = np.frombuffer(b"".join([raws[i] for i in todo.tolist()]), np.uint8).reshape(todo.size, L)
+        A = np.frombuffer(b"".join([raws[i] for i in todo.tolist()]),
+                          np.uint8).reshape(todo.size, L)
         tries = 0
-        while todo.size and tries < 6:   # a few layouts (or odd messages) per length; the rest one by one
+        # a few layouts (or odd messages) per length; the rest one by one
+        while todo.size and tries < 6:
             tries += 1
             rep = raws[int(todo[0])]
             try:
@@ -397,11 +425,14 @@ def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct
             ok &= nsec >= 0      # as `_header`: rosbags decides a nanosec >= 2**31
             every = bool(ok.all())
             rows, B = (todo, A) if every else (todo[ok], A[ok])
-            t[rows] = np.ascontiguousarray(B[:, 4:8]).view("<i4")[:, 0].astype(np.int64) * NS + nsec[ok]
-            vals = [np.ascontiguousarray(B[:, o:o + 8 * c]).view("<f8") if c else np.empty((rows.size, 0))
+            t[rows] = (np.ascontiguousarray(B[:, 4:8]).view("<i4")[:, 0].astype(np.int64) * NS
+                       + nsec[ok])
+            vals = [np.ascontiguousarray(B[:, o:o + 8 * c]).view("<f8") if c
+                    else np.empty((rows.size, 0))
                     for o, c in flds]
             if ctl:
-                for i, p, v, e in zip(rows.tolist(), vals[0].tolist(), vals[1].tolist(), vals[2].tolist()):
+                for i, p, v, e in zip(rows.tolist(), vals[0].tolist(), vals[1].tolist(),
+                                      vals[2].tolist()):
                     payload[i] = (names, p, v, e)
             else:
                 for f, v in zip(fields, vals):
@@ -438,9 +469,12 @@ def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct
 
 def _decode_stream(kind: str, raws: list, bag_t: list, deserialize, summary, direct: bool = True,
                    screen: bool = False) -> dict | None:
-    """One kind's messages decoded (`_decode_raw`) and sorted by stamp (ties: recording order),
-    see `Inputs`. With `screen`, a header stamp far outside its neighbours' (`pipeline.outlying_stamps`,
-    the record times as second opinion) is refused and counted in `summary.bad_stamps`."""
+    """Decode one kind's messages (`_decode_raw`) and sort them by stamp (ties: recording order).
+
+    See `Inputs`. With `screen`, a header stamp far outside its neighbours'
+    (`pipeline.outlying_stamps`, the record times as second opinion) is refused and counted in
+    `summary.bad_stamps`.
+    """
     got = _decode_raw(kind, raws, bag_t, deserialize, summary, direct)
     if got is None:
         return None
@@ -481,11 +515,12 @@ class _Staging:
     def commit(self) -> None:
         for tmp, final in self.pairs:
             if os.path.lexists(final):
-                raise EvalError(f"{final} appeared while evaluating; refusing to overwrite it (result left in {tmp})")
+                raise EvalError(f"{final} appeared while evaluating; refusing to overwrite it "
+                                f"(result left in {tmp})")
             if tmp.is_dir():
                 os.rename(tmp, final)
             else:
-                os.link(tmp, final)      # fails instead of replacing a file that appeared meanwhile
+                os.link(tmp, final)  # fails instead of replacing a file that appeared meanwhile
                 os.unlink(tmp)
         self.cleanup()
 
@@ -495,7 +530,8 @@ class _Staging:
         self.dirs = []
 
 
-def check_outputs(output: Path, extra: Sequence[Path | None], inputs: Sequence[Path]) -> list[Path]:
+def check_outputs(output: Path, extra: Sequence[Path | None],
+                  inputs: Sequence[Path]) -> list[Path]:
     finals = [output] + [p for p in extra if p is not None]
     resolved = [p.resolve() for p in finals]
     if len(set(resolved)) != len(resolved):
@@ -520,14 +556,17 @@ def _cdr_string(text: str, pos: int) -> tuple[bytes, int]:
 
 
 def _templates(frame_id: str, names: list[str], m: int):
-    """CDR templates of /hub_wrench and /blade_states with the offsets of their numbers:
-    (bytes, structured dtype) per type; numbers go in through the dtype's fields."""
+    """Return the CDR templates of /hub_wrench and /blade_states with the offsets of their numbers.
+
+    They come as (bytes, structured dtype) per type; numbers go in through the dtype's fields.
+    """
     out = []
     # WrenchStamped: header (stamp, frame_id), 6 doubles
     head, pos = _cdr_string(frame_id, 12)
     d0 = _align(pos, 8)
     buf = b"\x00\x01\x00\x00" + b"\x00" * 8 + head + b"\x00" * (d0 - pos) + b"\x00" * 48
-    out.append((buf, np.dtype({"names": ["sec", "nsec", "w"], "formats": ["<i4", "<u4", ("<f8", 6)],
+    out.append((buf, np.dtype({"names": ["sec", "nsec", "w"],
+                               "formats": ["<i4", "<u4", ("<f8", 6)],
                                "offsets": [4, 8, d0], "itemsize": len(buf)})))
     # JointState: header (stamp, ""), names, position[m], velocity[m], effort[0]
     parts, pos = [b"\x00\x01\x00\x00", b"\x00" * 8], 12
@@ -551,14 +590,18 @@ def _templates(frame_id: str, names: list[str], m: int):
     q = _align(pos, 4)
     parts.append(b"\x00" * (q - pos) + _U32.pack(0))
     buf = b"".join(parts)
-    out.append((buf, np.dtype({"names": ["sec", "nsec", "p", "v"], "formats": ["<i4", "<u4", ("<f8", m), ("<f8", m)],
+    out.append((buf, np.dtype({"names": ["sec", "nsec", "p", "v"],
+                               "formats": ["<i4", "<u4", ("<f8", m), ("<f8", m)],
                                "offsets": [4, 8, offs[0], offs[1]], "itemsize": len(buf)})))
     return out
 
 
 def _serialize_all(res, frame_id: str, ts) -> tuple[list[bytes], list[bytes]] | None:
-    """The CDR bytes of every /hub_wrench and /blade_states message, filled into templates with numpy;
-    None (use rosbags one by one) unless the first and last messages equal rosbags' own bytes."""
+    """Return the CDR bytes of every /hub_wrench and /blade_states message (numpy templates).
+
+    The bytes are filled into templates with numpy; None (use rosbags one by one) unless the first
+    and last messages equal rosbags' own bytes.
+    """
     B = len(res.stamps)
     sec, nsec = np.divmod(res.stamps, NS)
     if B == 0 or sec.min() < 0 or sec.max() > 2**31 - 1:
@@ -577,7 +620,8 @@ def _serialize_all(res, frame_id: str, ts) -> tuple[list[bytes], list[bytes]] | 
     jmsgs = [jraw[i * lj:(i + 1) * lj] for i in range(B)]
     for i in {0, B - 1}:
         w, js = _messages(res, i, frame_id, ts)
-        if bytes(ts.serialize_cdr(w, WRENCH_TYPE)) != wmsgs[i] or bytes(ts.serialize_cdr(js, STATES_TYPE)) != jmsgs[i]:
+        if (bytes(ts.serialize_cdr(w, WRENCH_TYPE)) != wmsgs[i]
+                or bytes(ts.serialize_cdr(js, STATES_TYPE)) != jmsgs[i]):
             return None
     return wmsgs, jmsgs
 
@@ -594,7 +638,8 @@ def _messages(res, i: int, frame_id: str, ts):
                                     torque=Vector3(x=float(m[0]), y=float(m[1]), z=float(m[2]))))
     js = JointState(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=""),
                     name=list(res.names), position=np.asarray(res.positions[i], dtype=np.float64),
-                    velocity=np.asarray(res.velocities[i], dtype=np.float64), effort=np.zeros(0, dtype=np.float64))
+                    velocity=np.asarray(res.velocities[i], dtype=np.float64),
+                    effort=np.zeros(0, dtype=np.float64))
     return w, js
 
 
@@ -619,7 +664,8 @@ def _write_bag(path: Path, storage: str, namespace: str, frame_id: str, res, ts)
     writer = Writer(path, version=9, storage_plugin=plugin)
     with writer:
         cw = writer.add_connection(topic_name(namespace, "hub_wrench"), WRENCH_TYPE, typestore=ts)
-        cs = writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE, typestore=ts)
+        cs = writer.add_connection(topic_name(namespace, "blade_states"), STATES_TYPE,
+                                   typestore=ts)
         _write_messages(writer, cw, cs, res, frame_id, ts)
 
 
@@ -638,14 +684,20 @@ PAGE = 8192               # messages per page of the spill files
 
 
 class _Spill:
-    """Pages appended to one temporary file, each two pickles: a head (t int64, admissible bool)
-    and a body (a list of arrays, one row per message); read back one page at a time."""
+    """Pages appended to one temporary file, read back one page at a time.
+
+    Each page is two pickles: a head (t int64, admissible bool) and a body (a list of arrays, one
+    row per message).
+    """
 
     def __init__(self, path: Path) -> None:
         self.fh = open(path, "w+b")
 
     def append(self, t: np.ndarray, adm: np.ndarray, body: list) -> tuple:
-        """Write one page; returns its record (head offset, body offset, count, first t, last t)."""
+        """Write one page.
+
+        Returns its record (head offset, body offset, count, first t, last t).
+        """
         fh = self.fh
         fh.seek(0, os.SEEK_END)
         head = fh.tell()
@@ -680,18 +732,24 @@ def _pages(spill: _Spill, t: np.ndarray, adm: np.ndarray, body: list) -> list[tu
 
 
 def admissible_rows(kind: str, body: list) -> np.ndarray:
-    """The rows the pipeline accepts (`pipeline.admissible`; every controls message counts)."""
+    """Return the rows the pipeline accepts (`pipeline.admissible`).
+
+    Every controls message counts.
+    """
     if kind == "controls":
         return np.ones(len(body[0]), bool)
     from .pipeline import admissible
 
-    return admissible(kind, *(body[:3] if kind == "odom" else body))   # a NaN position is only not kept
+    # a NaN position is only not kept
+    return admissible(kind, *(body[:3] if kind == "odom" else body))
 
 
 class SortedStream:
-    """One kind's messages in header-stamp order (ties: recording order), on disk in pages:
+    """One kind's messages in header-stamp order (ties: recording order), on disk in pages.
+
     `heads()` iterates (stamps, admissible) page by page, `take_until(limit)` gives the messages
-    stamped <= limit not taken yet, as (t, body): body the fields (or [payloads] for controls)."""
+    stamped <= limit not taken yet, as (t, body): body the fields (or [payloads] for controls).
+    """
 
     def __init__(self, kind: str, spill: _Spill, pages: list[tuple]) -> None:
         self.kind, self.spill, self.pages = kind, spill, pages
@@ -760,13 +818,16 @@ class ArrayStream(SortedStream):
 
 
 class _Screen:
-    """`pipeline.outlying_stamps` over one topic in recording order, decided chunk by chunk: a
-    message is decided once the `half` messages after it are known (the window of 2·half + 1
-    centred on it, exactly as over the whole topic); the rest wait for the next chunk."""
+    """`pipeline.outlying_stamps` over one topic in recording order, decided chunk by chunk.
+
+    A message is decided once the `half` messages after it are known (the window of 2·half + 1
+    centred on it, exactly as over the whole topic); the rest wait for the next chunk.
+    """
 
     def __init__(self, half: int = 4) -> None:
         self.half = half
-        self.ctx_t = np.zeros(0, np.int64)   # up to `half` decided messages before the waiting ones
+        # up to `half` decided messages before the waiting ones
+        self.ctx_t = np.zeros(0, np.int64)
         self.ctx_r = np.zeros(0, np.int64)
         self.started = False                 # something decided already (ctx is real context)
         self.wait_t = np.zeros(0, np.int64)  # undecided: stamps, record times, body rows
@@ -775,17 +836,23 @@ class _Screen:
         self.count = 0                       # messages seen (the n < 3 rule)
 
     def _calm(self, d: np.ndarray) -> bool:
-        """No offset stamp − record time in the windows is 2 s from another (those of the context
+        """Tell whether the offsets stamp − record time all lie within 2 s of one another.
+
+        No offset stamp − record time in the windows is 2 s from another (those of the context
         and of the messages read): then no median is that far from any of them and nothing is
-        refused, as `outlying_stamps` concludes from the whole topic's offsets."""
+        refused, as `outlying_stamps` concludes from the whole topic's offsets.
+        """
         from .pipeline import MAX_STAMP_JUMP_NS
 
         d = np.concatenate([self.ctx_t - self.ctx_r, d])
         return not d.size or int(d.max()) - int(d.min()) <= MAX_STAMP_JUMP_NS
 
     def push(self, t: np.ndarray, r: np.ndarray, body: list, final: bool):
-        """Add decoded messages; returns (stamps, record times, body, refused mask) of the messages
-        decided now, in recording order."""
+        """Add decoded messages; return the messages decided now.
+
+        Returns (stamps, record times, body, refused mask) of the messages decided now, in
+        recording order.
+        """
         from .pipeline import MAX_STAMP_JUMP_NS
 
         h = self.half
@@ -830,8 +897,10 @@ class _Screen:
 
 
 def _merge(kind: str, spill: _Spill, runs: list[list[tuple]], out: _Spill) -> list[tuple]:
-    """The runs (each sorted by stamp, in recording order) merged into one sorted run of `out`,
-    equal stamps in run order: the stable sort of their concatenation, page by page."""
+    """Merge the runs (each sorted by stamp, in recording order) into one sorted run of `out`.
+
+    Equal stamps stay in run order: the stable sort of their concatenation, page by page.
+    """
     pages: list[tuple] = []
     nxt = [0] * len(runs)
     bufs: list[tuple | None] = [None] * len(runs)   # (t, adm, body) of each run, not yet emitted
@@ -857,7 +926,8 @@ def _merge(kind: str, spill: _Spill, runs: list[list[tuple]], out: _Spill) -> li
         if not live:
             break
         more = [i for i in live if nxt[i] < len(runs[i])]
-        # every stamp below thr is in a buffer: a run's unread pages hold stamps >= its buffer's last
+        # every stamp below thr is in a buffer: a run's unread pages hold stamps >= its
+        # buffer's last
         thr = min(int(bufs[i][0][-1]) for i in more) if more else None
         got = False
         for i in live:
@@ -883,14 +953,18 @@ def _merge(kind: str, spill: _Spill, runs: list[list[tuple]], out: _Spill) -> li
 
 
 def read_streams(paths: Sequence[str | Path], topics: dict[str, str], explicit: set[str], summary,
-                 progress: Progress, workdir: Path, chunk: int | None = None) -> dict[str, SortedStream]:
-    """`read_inputs` in bounded memory: the same streams (the same messages, stamps, order and
-    counts) as `SortedStream`s on disk in `workdir`, decoded `chunk` messages at a time.
+                 progress: Progress, workdir: Path,
+                 chunk: int | None = None) -> dict[str, SortedStream]:
+    """Read the input topics as `read_inputs` does, in bounded memory.
+
+    The same streams (the same messages, stamps, order and counts) as `SortedStream`s on disk in
+    `workdir`, decoded `chunk` messages at a time.
 
     Each chunk is decoded per kind, screened for bogus stamps (`_Screen`: the same decisions as
     over the whole topic), sorted by stamp and spilled as one run; the runs of a kind are then
     merged by stamp, ties in recording order (`_merge`; nothing to merge when the bag's stamps
-    follow its recording order). Memory: one chunk plus one page per run."""
+    follow its recording order). Memory: one chunk plus one page per run.
+    """
     from .pipeline import outlying_stamps  # noqa: F401 - the rule `_Screen` reproduces
 
     chunk = chunk or CHUNK_MESSAGES
@@ -955,12 +1029,15 @@ def read_streams(paths: Sequence[str | Path], topics: dict[str, str], explicit: 
             streams[kind] = SortedStream(kind, spills[kind], runs[kind][0])
         elif all(a[-1][4] <= b[0][3] for a, b in zip(runs[kind], runs[kind][1:])):
             # already in order (the usual bag): the runs one after the other
-            streams[kind] = SortedStream(kind, spills[kind], [p for run in runs[kind] for p in run])
+            streams[kind] = SortedStream(kind, spills[kind],
+                                         [p for run in runs[kind] for p in run])
         else:
             merged = _Spill(workdir / f"{kind}.sorted")
-            streams[kind] = SortedStream(kind, merged, _merge(kind, spills[kind], runs[kind], merged))
+            streams[kind] = SortedStream(kind, merged,
+                                         _merge(kind, spills[kind], runs[kind], merged))
     if not streams:
-        raise EvalError(f"no messages on the input topics ({', '.join(summary.topics.values())}) in {_names(paths)}")
+        raise EvalError("no messages on the input topics "
+                        f"({', '.join(summary.topics.values())}) in {_names(paths)}")
     return dict(sorted(streams.items(), key=lambda kv: (kv[1].first_ns, KIND_ORDER[kv[0]])))
 
 
@@ -970,8 +1047,11 @@ STRING_TYPE = "std_msgs/msg/String"
 
 
 def latched_qos():
-    """The offered QoS of /tf_static and /robot_description: reliable, transient local, keep
-    last 1, as robot_state_publisher offers them (so `ros2 bag play` republishes them latched)."""
+    """Return the offered QoS of /tf_static and /robot_description (latched).
+
+    Reliable, transient local, keep last 1, as robot_state_publisher offers them (so
+    `ros2 bag play` republishes them latched).
+    """
     from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                     QosReliability, QosTime)
 
@@ -983,7 +1063,10 @@ def latched_qos():
 
 
 def tf_message(ts, transforms, i: int | None, sec: int, nsec: int):
-    """A TFMessage of (parent, child, xyz, quat) transforms (row i of batched ones, or unbatched)."""
+    """Build a TFMessage of (parent, child, xyz, quat) transforms.
+
+    The transforms are row i of batched ones, or unbatched (i None).
+    """
     T = ts.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
     V3, Q = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
@@ -991,7 +1074,8 @@ def tf_message(ts, transforms, i: int | None, sec: int, nsec: int):
     for parent, child, xyz, q in transforms:
         x, r = (xyz, q) if i is None else (xyz[i], q[i])
         out.append(T["geometry_msgs/msg/TransformStamped"](
-            header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=parent), child_frame_id=child,
+            header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=parent),
+            child_frame_id=child,
             transform=T["geometry_msgs/msg/Transform"](
                 translation=V3(x=float(x[0]), y=float(x[1]), z=float(x[2])),
                 rotation=Q(x=float(r[0]), y=float(r[1]), z=float(r[2]), w=float(r[3])))))
@@ -1003,7 +1087,8 @@ def serialize_tf(ts, transforms, stamps: np.ndarray) -> list[bytes]:
 
     The layout is fixed by the frame names, so one message serialized by rosbags with distinct
     marker numbers gives the offset of every number; all messages are filled in with numpy, and
-    the first and last are checked against rosbags' own bytes (else rosbags serializes each)."""
+    the first and last are checked against rosbags' own bytes (else rosbags serializes each).
+    """
     K, M = len(stamps), len(transforms)
     sec, nsec = np.divmod(np.asarray(stamps, np.int64), NS)
     marks = 0.5 + np.arange(M * 7, dtype=float).reshape(M, 7) * 2.0**-20   # distinct doubles
@@ -1020,10 +1105,12 @@ def serialize_tf(ts, transforms, stamps: np.ndarray) -> list[bytes]:
         stamp_offs.append(pos)
         pos += 8
     if min(offs + stamp_offs) < 0 or sec.min(initial=0) < 0 or sec.max(initial=0) > 2**31 - 1:
-        return [bytes(ts.serialize_cdr(tf_message(ts, transforms, j, int(sec[j]), int(nsec[j])), TF_TYPE))
+        return [bytes(ts.serialize_cdr(tf_message(ts, transforms, j, int(sec[j]), int(nsec[j])),
+                                       TF_TYPE))
                 for j in range(K)]
     buf = np.frombuffer(bytearray(ref * K), np.uint8).reshape(K, len(ref))
-    vals = np.stack([np.concatenate([xyz, q], 1) for _, _, xyz, q in transforms], 1).reshape(K, M * 7)
+    vals = np.stack([np.concatenate([xyz, q], 1) for _, _, xyz, q in transforms],
+                    1).reshape(K, M * 7)
     for c, o in enumerate(offs):
         buf[:, o:o + 8] = np.ascontiguousarray(vals[:, c]).view(np.uint8).reshape(K, 8)
     st = np.empty((K, 2), np.uint32)
@@ -1033,8 +1120,10 @@ def serialize_tf(ts, transforms, stamps: np.ndarray) -> list[bytes]:
         buf[:, o:o + 8] = sb
     raws = [buf[j].tobytes() for j in range(K)]
     for j in {0, K - 1}:
-        if raws[j] != bytes(ts.serialize_cdr(tf_message(ts, transforms, j, int(sec[j]), int(nsec[j])), TF_TYPE)):
-            return [bytes(ts.serialize_cdr(tf_message(ts, transforms, i, int(sec[i]), int(nsec[i])), TF_TYPE))
+        if raws[j] != bytes(ts.serialize_cdr(
+                tf_message(ts, transforms, j, int(sec[j]), int(nsec[j])), TF_TYPE)):
+            return [bytes(ts.serialize_cdr(
+                        tf_message(ts, transforms, i, int(sec[i]), int(nsec[i])), TF_TYPE))
                     for i in range(K)]
     return raws
 
@@ -1061,9 +1150,12 @@ class SideInputs:
 
 def read_side_inputs(paths: Sequence[str | Path], wind_topic: str | None, odom_topic: str,
                      wind_explicit: bool = False) -> SideInputs:
-    """The wind topic whole (1 Hz over two hours is 7200 messages: no streaming needed) and the
-    odometry frame ids. A wind topic of another type, or a missing one given explicitly, is an
-    `EvalError`; undecodable wind messages are counted and skipped."""
+    """Read the wind topic and the odometry frame ids.
+
+    The wind topic is read whole (1 Hz over two hours is 7200 messages: no streaming needed). A
+    wind topic of another type, or a missing one given explicitly, is an `EvalError`; undecodable
+    wind messages are counted and skipped.
+    """
     paths = [Path(p) for p in paths]
     ts = _typestore()
     out = SideInputs()
