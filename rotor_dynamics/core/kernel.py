@@ -41,14 +41,16 @@ except ImportError:  # pragma: no cover
 
     _stage = _exact = _njit
 
-U_V, U_A, U_W, U_WD, U_G, U_OM, U_OMD, U_TH0, U_A1S, U_B1S, U_RATES, U_ACCS, U_WIND = 0, 3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 23, 26
+(U_V, U_A, U_W, U_WD, U_G, U_OM, U_OMD, U_TH0, U_A1S, U_B1S, U_RATES, U_ACCS, U_WIND) = (
+    0, 3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 23, 26)
 U_QDRIVE = 29   # drive torque, N·m (free rotor speed only)
 U_GE = 30   # (R/4z)² of the Cheeseman-Bennett ground effect (inflow.ground_effect_strength)
 NU = 31
 # scalar configuration
-(C_E, C_DE, C_MO, C_SO, C_IO, C_MI, C_SI, C_II, C_KB, C_KZ, C_CB, C_CZ, C_K1, C_K2, C_VPO, C_R, C_CHORD,
- C_RHO, C_SOUND, C_LIFT, C_D0, C_D1, C_D2, C_LX, C_LY, C_LZ, C_STALL, C_RSTALL, C_BLEND, C_TIPB2,
- C_MACH_ON, C_MACH_INV_WIDTH, C_MACH_LIMIT, C_MACH_CRIT, C_TAB_A0, C_TAB_INV_DA, C_TAB_M0, C_TAB_INV_DM) = range(38)
+(C_E, C_DE, C_MO, C_SO, C_IO, C_MI, C_SI, C_II, C_KB, C_KZ, C_CB, C_CZ, C_K1, C_K2, C_VPO, C_R,
+ C_CHORD, C_RHO, C_SOUND, C_LIFT, C_D0, C_D1, C_D2, C_LX, C_LY, C_LZ, C_STALL, C_RSTALL, C_BLEND,
+ C_TIPB2, C_MACH_ON, C_MACH_INV_WIDTH, C_MACH_LIMIT, C_MACH_CRIT, C_TAB_A0, C_TAB_INV_DA, C_TAB_M0,
+ C_TAB_INV_DM) = range(38)
 # hinge restraints (dynamics.HingeRestraints): spring references, stop angles (±inf: none), stop
 # stiffness, points of the lag damper table (0: linear C_ζ), whose rates then moments follow at
 # cfg[NC:NC + 2 n]
@@ -102,7 +104,7 @@ def _axpy(a, k, b):  # a + k b
 
 
 @_njit
-def _seg(m, S, I, X0, X1, Y0, Y1):
+def _seg(m, S, I, X0, X1, Y0, Y1):  # noqa: E741 - the seed's I, the segment's second moment
     return m * _dot(X0, Y0) + S * (_dot(X0, Y1) + _dot(X1, Y0)) + I * _dot(X1, Y1)
 
 
@@ -118,8 +120,11 @@ def _rotate(X, Y, Z, k, ang):
 
 @_njit
 def _revolute(X, Y, Z, wb, wdb, a, k, qd, ang):
-    """A hinge of the chain (kinematics.chain, 'R' step) with no imposed acceleration: the axis a
-    turns with its parent, so ω̇ gains ω × (q̇ a); then the frame turns by ang about its axis k."""
+    """Advance the chain over one hinge (kinematics.chain, 'R' step) with no imposed acceleration.
+
+    The axis a turns with its parent, so ω̇ gains ω × (q̇ a); then the frame turns by ang about its
+    axis k.
+    """
     rate = _scale(qd, a)
     wdb = _add(wdb, _cross(wb, rate))
     wb = _add(wb, rate)
@@ -130,18 +135,23 @@ def _revolute(X, Y, Z, wb, wdb, a, k, qd, ang):
 # arctan: the rational approximation of Cephes atan.c (S. L. Moshier, Cephes Math Library 2.8),
 # x + x³ P(x²)/Q(x²) on [0, 0.66] (peak relative error 2.6e-18), after reduction by
 # atan x = π/4 + atan((x − 1)/(x + 1)) and atan x = π/2 − atan(1/x).
-_ATAN_P = (-8.750608600031904122785e-01, -1.615753718733365076637e+01, -7.500855792314704667340e+01,
-           -1.228866684490136173410e+02, -6.485021904942025371773e+01)
-_ATAN_Q = (2.485846490142306297962e+01, 1.650270098316988542046e+02, 4.328810604912902668951e+02,
-           4.853903996359136964868e+02, 1.945506571482613964425e+02)
+_ATAN_P = (-8.750608600031904122785e-01, -1.615753718733365076637e+01,
+           -7.500855792314704667340e+01, -1.228866684490136173410e+02,
+           -6.485021904942025371773e+01)
+_ATAN_Q = (2.485846490142306297962e+01, 1.650270098316988542046e+02,
+           4.328810604912902668951e+02, 4.853903996359136964868e+02,
+           1.945506571482613964425e+02)
 _TAN_3PI_8 = 2.41421356237309504880
 _PI_2_LOW = 6.123233995736765886130e-17   # π/2 − fl(π/2)
 
 
 @_njit
 def _atan(x):
-    """arctan x to about an ulp of math.atan (test_kernel), without a libm call and without
-    branches (selects only), so that a loop calling it vectorizes. NaN in, NaN out."""
+    """Return arctan x to about an ulp of math.atan (test_kernel), without libm or branches.
+
+    No libm call and no branches (selects only), so that a loop calling it vectorizes. NaN in, NaN
+    out.
+    """
     t = abs(x)
     big = t > _TAN_3PI_8
     mid = t > 0.66
@@ -160,9 +170,11 @@ def _atan(x):
 
 @_exact
 def _bisect(a, x, right):
-    """np.searchsorted(a, x, "right" if right else "left") for a sorted a (x not NaN; for NaN the
-    callers' results are NaN either way). Hand-written: numba's searchsorted costs seconds of
-    compile time at every cold start."""
+    """Return np.searchsorted(a, x, "right" if right else "left") for a sorted a.
+
+    x is not NaN (for NaN the callers' results are NaN either way). Hand-written: numba's
+    searchsorted costs seconds of compile time at every cold start.
+    """
     lo, hi = 0, a.size
     while lo < hi:
         mid = (lo + hi) // 2
@@ -181,14 +193,17 @@ def _wrap(a):
 @_njit
 def _weight(x, limit, width):
     """airfoil._attached_weight: 1 up to limit, quintic smoothstep down to 0 over `width`."""
-    t = min(max((abs(x) - limit) / width, 0.0), 1.0)  # clamped, no branch: 1 − 0 = 1 and 1 − 1 = 0 exactly
+    # clamped, no branch: 1 − 0 = 1 and 1 − 1 = 0 exactly
+    t = min(max((abs(x) - limit) / width, 0.0), 1.0)
     return 1.0 - t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
 @_njit
 def _mach_factors(cfg, mach):
     """airfoil.mach_factors: (lift-slope factor, drag rise Δc_d) at this Mach number; no branch.
-    Off (Rotor._kernel_arrays sets C_MACH_ON = C_MACH_CRIT = inf) it is exactly (1, 0)."""
+
+    Off (Rotor._kernel_arrays sets C_MACH_ON = C_MACH_CRIT = inf) it is exactly (1, 0).
+    """
     t = min(max((mach - cfg[C_MACH_ON]) * cfg[C_MACH_INV_WIDTH], 0.0), 1.0)
     m = min(mach, cfg[C_MACH_LIMIT]) * (t * t * t * (10.0 + t * (-15.0 + 6.0 * t)))
     x = max(min(mach, 1.0) - cfg[C_MACH_CRIT], 0.0)
@@ -198,8 +213,11 @@ def _mach_factors(cfg, mach):
 
 @_njit
 def _builtin(cfg, al, sa, ca, factor, drag_rise):
-    """airfoil.BuiltinAirfoil (c_l, c_d) at α = al in [−π, π), sa, ca = sin α, cos α, with the
-    Mach factors of `_mach_factors`; no branch, so that the element pass calling it vectorizes."""
+    """airfoil.BuiltinAirfoil (c_l, c_d) at α = al in [−π, π), with the Mach factors.
+
+    sa, ca = sin α, cos α; the Mach factors are those of `_mach_factors`; no branch, so that the
+    element pass calling it vectorizes.
+    """
     ar = al + math.pi if al < 0.0 else al - math.pi
     w0 = _weight(al, cfg[C_STALL], cfg[C_BLEND])
     wr = _weight(ar, cfg[C_RSTALL], cfg[C_BLEND])
@@ -207,15 +225,18 @@ def _builtin(cfg, al, sa, ca, factor, drag_rise):
     a = cfg[C_LIFT] * factor
     d0, d1, d2 = cfg[C_D0], cfg[C_D1], cfg[C_D2]
     cl = w0 * a * al + wr * (0.5 * a) * ar + wf * (2.0 * sa * ca)
-    cd = w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar) + wf * (d0 + 2.0 * sa * sa)
+    cd = (w0 * (d0 + d1 * al + d2 * al * al) + wr * (d0 - d1 * ar + d2 * ar * ar)
+          + wf * (d0 + 2.0 * sa * sa))
     return cl, cd + drag_rise
 
 
 @_njit
 def _cell(t, x, x0, inv_step):
-    """min(max(searchsorted(t, x, 'left') − 1, 0), t.size − 2): on a uniform grid (inv_step > 0,
-    TableAirfoil.alpha_step/mach_step) by division and one correction for rounding, else by
-    bisection."""
+    """Return the table cell of x, min(max(searchsorted(t, x, 'left') − 1, 0), t.size − 2).
+
+    On a uniform grid (inv_step > 0, TableAirfoil.alpha_step/mach_step) by division and one
+    correction for rounding, else by bisection.
+    """
     last = t.size - 2
     if inv_step > 0.0:
         i = min(max(int((x - x0) * inv_step), 0), last)
@@ -250,7 +271,10 @@ def _table(cfg, t_alpha, t_mach, t_cl, t_cd, al, mach):
 
 @_njit
 def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct):
-    """(c_l, c_d) at α = φ + θ, given sin/cos of φ (sf, cf) and of θ (st, ct) for the flat plate."""
+    """Return (c_l, c_d) at α = φ + θ.
+
+    Given sin/cos of φ (sf, cf) and of θ (st, ct) for the flat plate.
+    """
     if kind == 0:
         al = alpha if -math.pi <= alpha < math.pi else _wrap(alpha)
         factor, drag_rise = _mach_factors(cfg, mach)
@@ -270,34 +294,41 @@ def _airfoil(cfg, kind, t_alpha, t_mach, t_cl, t_cd, alpha, mach, sf, cf, st, ct
 
 @_stage
 def free_stream(vcg, w, lhub, wind, OmR):
-    """(μ, λ_f): the hub centre's velocity relative to the air, v_o + ω × r_H − wind, in units of
-    ΩR (Rotor.evaluate's v_hub; eqs. 5-7 at the hub centre)."""
+    """Return (μ, λ_f): the hub centre's velocity relative to the air, in units of ΩR.
+
+    The velocity is v_o + ω × r_H − wind (Rotor.evaluate's v_hub; eqs. 5-7 at the hub centre).
+    """
     vh = _sub(_add(vcg, _cross(w, lhub)), wind)
     return math.hypot(vh[0], vh[1]) / OmR, -vh[2] / OmR
 
 
 @_stage
 def pitch_schedule(th0, A, B, rates, accs, Om, Omd, c, s, beta, zeta, bd, zd, K1, K2):
-    """(θ, θ̇, θ̈_c) of one blade at cos ψ_k = c, sin ψ_k = s: root pitch (C16 / eq. 55), its rate
-    (C17) and the control part of θ̈ (Rotor.pitch). rates = (θ̇0, Ȧ1s, Ḃ1s),
-    accs = (θ̈0, Ä1s, B̈1s)."""
+    """Return (θ, θ̇, θ̈_c) of one blade at cos ψ_k = c, sin ψ_k = s.
+
+    Root pitch (C16 / eq. 55), its rate (C17) and the control part of θ̈ (Rotor.pitch).
+    rates = (θ̇0, Ȧ1s, Ḃ1s), accs = (θ̈0, Ä1s, B̈1s).
+    """
     dt0, dA, dB = rates
     ddt0, ddA, ddB = accs
     th = th0 - A * c - B * s - K1 * beta - K2 * zeta
     thd = dt0 - (dA + B * Om) * c - (dB - A * Om) * s - K1 * bd - K2 * zd
-    thddc = ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om * Om) * c - (ddB - 2 * dA * Om - A * Omd - B * Om * Om) * s
+    thddc = (ddt0 - (ddA + 2 * dB * Om + B * Omd - A * Om * Om) * c
+             - (ddB - 2 * dA * Om - A * Omd - B * Om * Om) * s)
     return th, thd, thddc
 
 
 @_stage
 def joint_chain(seq, e, de, c, s, Om, Omd, beta, zeta, bd, zd, th, thd, thddc, vpo, K1, K2):
-    """One blade's joint chain (kinematics.chain over kinematics.CHAINS; positions eqs. 1-2, 8-14,
-    19, velocities eqs. 5-7, 15-18, 20, frames B1-B9). Returns the outboard body's axes X, Y, Z
-    (u_T and u_P directions, eqs. 54, C11), its ω and bias ω̇ (relative to the hub-body frame),
-    origin o, its velocity and bias acceleration, span u; the Δe segment's origin, velocity,
-    acceleration, span, ω, ω̇ and Jacobian J1 (its J0 is 0); and the outboard body's total
-    Jacobians Ĉ = (Cb0, Cb1, Cz0, Cz1), ∂r/∂q = C0 + ρ C1, with the F-P-L pitch link's −K ∂r/∂θ
-    (dynamics.assemble, `coupled`)."""
+    """Run one blade's joint chain (kinematics.chain over kinematics.CHAINS).
+
+    Positions eqs. 1-2, 8-14, 19, velocities eqs. 5-7, 15-18, 20, frames B1-B9. Returns the
+    outboard body's axes X, Y, Z (u_T and u_P directions, eqs. 54, C11), its ω and bias ω̇
+    (relative to the hub-body frame), origin o, its velocity and bias acceleration, span u; the Δe
+    segment's origin, velocity, acceleration, span, ω, ω̇ and Jacobian J1 (its J0 is 0); and the
+    outboard body's total Jacobians Ĉ = (Cb0, Cb1, Cz0, Cz1), ∂r/∂q = C0 + ρ C1, with the F-P-L
+    pitch link's −K ∂r/∂θ (dynamics.assemble, `coupled`).
+    """
     zero = (0.0, 0.0, 0.0)
     X = (s, c, 0.0)
     Y = (-c, s, 0.0)
@@ -370,12 +401,16 @@ def joint_chain(seq, e, de, c, s, Om, Omd, beta, zeta, bd, zd, th, thd, thddc, v
 
 @_stage
 def inertial_acceleration(amg, w, wd, arm, vel, acc, span, wb, wdb):
-    """(B0, B1): bias (q̈ = 0) inertial acceleration minus gravity, a − g = B0 + ρ B1, of a body
-    whose origin is at `arm` from the c.g. (dynamics.inertial_acceleration; eq. 5 differentiated,
-    a_o of eq. 28; gravity, eqs. 41-47, is the −g in amg = a_o − g):
-    a_P = a_o + ω̇ × (r_H + r) + ω × (ω × (r_H + r)) + 2 ω × ∂r/∂t + ∂²r/∂t²."""
+    """Return (B0, B1): a body's bias (q̈ = 0) inertial acceleration minus gravity.
+
+    a − g = B0 + ρ B1, of a body whose origin is at `arm` from the c.g.
+    (dynamics.inertial_acceleration; eq. 5 differentiated, a_o of eq. 28; gravity, eqs. 41-47, is
+    the −g in amg = a_o − g):
+    a_P = a_o + ω̇ × (r_H + r) + ω × (ω × (r_H + r)) + 2 ω × ∂r/∂t + ∂²r/∂t².
+    """
     wu = _cross(wb, span)
-    B0 = _add(_add(_add(amg, _cross(wd, arm)), _add(_cross(w, _cross(w, arm)), _scale(2.0, _cross(w, vel)))), acc)
+    B0 = _add(_add(_add(amg, _cross(wd, arm)),
+                   _add(_cross(w, _cross(w, arm)), _scale(2.0, _cross(w, vel)))), acc)
     B1 = _add(_add(_add(_cross(wd, span), _cross(w, _cross(w, span))), _scale(2.0, _cross(w, wu))),
               _add(_cross(wdb, span), _cross(wb, wu)))
     return B0, B1
@@ -383,11 +418,14 @@ def inertial_acceleration(amg, w, wd, arm, vel, acc, span, wb, wdb):
 
 @_stage
 def assemble(seq, mo, So, Io, Si, Ii, Cb0, Cb1, Cz0, Cz1, B0, B1, in_J1, I0, I1):
-    """(m00, m01, m11, r_β, r_ζ): one blade's symmetric mass matrix and right-hand side of the
-    d'Alembert form of Lagrange's equations (25a-b), without restraints and aerodynamics: the
-    inertia of eqs. 26-27 + A2 (L-F-P), 29-30 + A4 (F-P-L, rows and columns on the total Jacobians
-    Ĉ of the pitch link) and 31-32 + A4 (F-L-P), and the gravity forces 43-47, C3, C12-C13 through
-    a − g (dynamics.assemble). The Δe segment moves with the inner hinge only (appendix A)."""
+    """Return (m00, m01, m11, r_β, r_ζ): one blade's mass matrix and right-hand side.
+
+    The symmetric mass matrix and right-hand side of the d'Alembert form of Lagrange's equations
+    (25a-b), without restraints and aerodynamics: the inertia of eqs. 26-27 + A2 (L-F-P), 29-30 +
+    A4 (F-P-L, rows and columns on the total Jacobians Ĉ of the pitch link) and 31-32 + A4 (F-L-P),
+    and the gravity forces 43-47, C3, C12-C13 through a − g (dynamics.assemble). The Δe segment
+    moves with the inner hinge only (appendix A).
+    """
     # rows and columns both use the total Jacobians Ĉ (F-P-L pitch link, dynamics.assemble)
     m00 = _seg(mo, So, Io, Cb0, Cb1, Cb0, Cb1)
     m01 = _seg(mo, So, Io, Cb0, Cb1, Cz0, Cz1)
@@ -406,11 +444,13 @@ def assemble(seq, mo, So, Io, Si, Ii, Cb0, Cb1, Cz0, Cz1, B0, B1, in_J1, I0, I1)
 
 @_stage
 def hinge_restraints(restraints, stops, stop_angles, ks, beta, zeta, bd, zd, lag_damping):
-    """(Q_β, Q_ζ) of the hinge springs, dampers and stops, eq. 56a-d with spring references:
-    −K (q − q_ref) − C q̇ and the one-sided stop springs (HingeRestraints.moments);
-    restraints = (K_β, K_ζ, C_β, β_ref, ζ_ref); lag_damping is the lag damper's moment, C_ζ ζ̇ or
-    the table's (lag_damper_moment); `stops` is True when any of
-    stop_angles = (β_min, β_max, ζ_min, ζ_max) is finite."""
+    """Return (Q_β, Q_ζ) of the hinge springs, dampers and stops (eq. 56a-d).
+
+    With spring references: −K (q − q_ref) − C q̇ and the one-sided stop springs
+    (HingeRestraints.moments); restraints = (K_β, K_ζ, C_β, β_ref, ζ_ref); lag_damping is the lag
+    damper's moment, C_ζ ζ̇ or the table's (lag_damper_moment); `stops` is True when any of
+    stop_angles = (β_min, β_max, ζ_min, ζ_max) is finite.
+    """
     Kb, Kz, Cb, bref, zref = restraints
     qb = -(Kb * (beta - bref) + Cb * bd)
     qz = -(Kz * (zeta - zref) + lag_damping)
@@ -423,8 +463,10 @@ def hinge_restraints(restraints, stops, stop_angles, ks, beta, zeta, bd, zd, lag
 
 @_njit
 def lag_damper_moment(cfg, nd, zd):
-    """sign(ζ̇) M(|ζ̇|) of the damper table at cfg[NC:NC + 2 nd] (dynamics.lag_damper_moment):
-    piecewise linear from (0, 0), the last segment extended."""
+    """Return the lag damper's moment sign(ζ̇) M(|ζ̇|) from its table (dynamics.lag_damper_moment).
+
+    The table is at cfg[NC:NC + 2 nd]: piecewise linear from (0, 0), the last segment extended.
+    """
     a = abs(zd)
     k = 0
     while k < nd - 2 and cfg[NC + k + 1] <= a:
@@ -437,9 +479,12 @@ def lag_damper_moment(cfg, nd, zd):
 
 @_stage
 def blade_air_velocity(v, vcg, w, lhub, o, wind, wb, u_, X, Z):
-    """(T0, T1, P0, P1): u_T = T0 + ρ T1 and u_P = P0 + ρ P1 of the blade relative to the air,
-    before the induced velocity (eqs. 5-7, 15-18, 20 projected as eqs. 54, C11: Rotor.evaluate's
-    `vel − wind` on the last body's x and z axes). Everything along the blade is affine in ρ."""
+    """Return (T0, T1, P0, P1), the blade's velocity relative to the air, affine in ρ.
+
+    u_T = T0 + ρ T1 and u_P = P0 + ρ P1 of the blade relative to the air, before the induced
+    velocity (eqs. 5-7, 15-18, 20 projected as eqs. 54, C11: Rotor.evaluate's `vel − wind` on the
+    last body's x and z axes). Everything along the blade is affine in ρ.
+    """
     base = _sub(_add(_add(v, vcg), _cross(w, _add(lhub, o))), wind)
     slope = _add(_cross(wb, u_), _cross(w, u_))
     return _dot(base, X), _dot(slope, X), _dot(base, Z), _dot(slope, Z)
@@ -447,9 +492,11 @@ def blade_air_velocity(v, vcg, w, lhub, o, wind, wb, u_, X, Z):
 
 @_stage
 def generalized_force(X, Z, Cb0, Cb1, Cz0, Cz1, sD1, sL1, sD1r, sL1r):
-    """(Q_β, Q_ζ) of the blade's element forces F = −D1 X − L1 Z at r = o + ρu, projected on the
-    total Jacobians Ĉ (dynamics.generalized_force with coupled_out; eqs. 39b-c → 52-53, C9-C10,
-    C14-C15)."""
+    """Return (Q_β, Q_ζ) of the blade's element forces F = −D1 X − L1 Z at r = o + ρu.
+
+    The forces are projected on the total Jacobians Ĉ (dynamics.generalized_force with
+    coupled_out; eqs. 39b-c → 52-53, C9-C10, C14-C15).
+    """
     xb0, xb1, zb0, zb1 = _dot(X, Cb0), _dot(X, Cb1), _dot(Z, Cb0), _dot(Z, Cb1)
     xz0, xz1, zz0, zz1 = _dot(X, Cz0), _dot(X, Cz1), _dot(Z, Cz0), _dot(Z, Cz1)
     return (0.0 - (xb0 * sD1 + xb1 * sD1r + zb0 * sL1 + zb1 * sL1r),
@@ -458,8 +505,10 @@ def generalized_force(X, Z, Cb0, Cb1, Cz0, Cz1, sD1, sL1, sD1r, sL1r):
 
 @_stage
 def blade_aero_load(X, Z, o, u_, sD1, sL1, sD1r, sL1r):
-    """(f, m): the blade's aerodynamic force Σ F and moment Σ (o + ρu) × F about the hub centre
-    (Rotor.hub_loads' aero_force, aero_moment; eqs. 48, 50-51)."""
+    """Return the blade's aerodynamic force Σ F and moment Σ (o + ρu) × F about the hub centre.
+
+    (f, m) as Rotor.hub_loads' aero_force, aero_moment (eqs. 48, 50-51).
+    """
     fk = (-sD1 * X[0] - sL1 * Z[0], -sD1 * X[1] - sL1 * Z[1], -sD1 * X[2] - sL1 * Z[2])
     fr = (-sD1r * X[0] - sL1r * Z[0], -sD1r * X[1] - sL1r * Z[1], -sD1r * X[2] - sL1r * Z[2])
     return fk, _add(_cross(o, fk), _cross(u_, fr))   # Σ (o + ρu) × f
@@ -475,17 +524,23 @@ def solve2(m00, m01, m10, m11, rb, rz):
 @_stage
 def blade_hub_loads(seq, mo, So, Io, mi, Si, Ii, B0, B1, I0, I1, Cb0, Cb1, Cz0, Cz1, in_J1,
                     bdd, zdd, o, u_, in_o, in_u, fk, mk):
-    """(F, M): one blade's load on the hub about its centre, Newton-Euler (Rotor.hub_loads):
-    F = f_aero − ∫(a − g) dm, M = m_aero − ∫ r × (a − g) dm over both segments, with
-    a − g = bias + Σ Ĉ q̈ at the solved β̈, ζ̈."""
+    """Return (F, M): one blade's load on the hub about its centre (Rotor.hub_loads).
+
+    Newton-Euler: F = f_aero − ∫(a − g) dm, M = m_aero − ∫ r × (a − g) dm over both segments, with
+    a − g = bias + Σ Ĉ q̈ at the solved β̈, ζ̈.
+    """
     X0 = _axpy(_axpy(B0, bdd, Cb0), zdd, Cz0)
     X1 = _axpy(_axpy(B1, bdd, Cb1), zdd, Cz1)
     qin = zdd if seq == 0 else bdd
     Y0 = I0
     Y1 = _axpy(I1, qin, in_J1)
     fk = _sub(fk, _add(_add(_scale(mo, X0), _scale(So, X1)), _add(_scale(mi, Y0), _scale(Si, Y1))))
-    mo_ = _add(_add(_scale(mo, _cross(o, X0)), _scale(So, _add(_cross(o, X1), _cross(u_, X0)))), _scale(Io, _cross(u_, X1)))
-    mi_ = _add(_add(_scale(mi, _cross(in_o, Y0)), _scale(Si, _add(_cross(in_o, Y1), _cross(in_u, Y0)))), _scale(Ii, _cross(in_u, Y1)))
+    mo_ = _add(_add(_scale(mo, _cross(o, X0)),
+                    _scale(So, _add(_cross(o, X1), _cross(u_, X0)))),
+               _scale(Io, _cross(u_, X1)))
+    mi_ = _add(_add(_scale(mi, _cross(in_o, Y0)),
+                    _scale(Si, _add(_cross(in_o, Y1), _cross(in_u, Y0)))),
+               _scale(Ii, _cross(in_u, Y1)))
     return fk, _sub(mk, _add(mo_, mi_))
 
 
@@ -501,9 +556,12 @@ def ground_factor(ge, lam0, mu):
 
 @_stage
 def inflow_rates(model, lam0, lam1, lam2, CT, Cs, Cc, mu, lam_free, Om, tip=1.0, ge=0.0):
-    """(λ̇0, λ̇s, λ̇c) of the inflow model (inflow.inflow_rates: uniform dynamic momentum and
-    Pitt-Peters, M λ' + V L⁻¹ λ = forcing, in rotor time, on the effective disc of radius tip·R,
-    with the Cheeseman-Bennett ground factor for ge = (R/4z)² > 0); zeros for prescribed inflow."""
+    """Return (λ̇0, λ̇s, λ̇c) of the inflow model; zeros for prescribed inflow.
+
+    As inflow.inflow_rates: uniform dynamic momentum and Pitt-Peters, M λ' + V L⁻¹ λ = forcing, in
+    rotor time, on the effective disc of radius tip·R, with the Cheeseman-Bennett ground factor
+    for ge = (R/4z)² > 0.
+    """
     if model == 0:
         return 0.0, 0.0, 0.0
     kg = ground_factor(ge, lam0, mu)
@@ -534,8 +592,11 @@ _inflow_rates = inflow_rates   # the name test_inflow_dynamics.py uses
 
 @_njit
 def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, want_loads, work):
-    """dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N):
-    `evaluate_blades` with Ω, Ω̇ from the controls, or with the free rotor speed `rotor_speed`."""
+    """Evaluate the right-hand side, at prescribed or free rotor speed.
+
+    dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N):
+    `evaluate_blades` with Ω, Ω̇ from the controls, or with the free rotor speed `rotor_speed`.
+    """
     if icfg[5] == 0:
         evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
                         want_loads, work, False, dy, out)
@@ -545,11 +606,14 @@ def evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
 
 @_njit
 def rotor_speed(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, work):
-    """Free rotor speed (Rotor.resolve): Ω = y[4N + 4]; the shaft balance
-    I_d Ω̇ = Q_drive − Q_blades(Ω̇) with the blade equations, whose accelerations, like the hub
-    loads, are affine in Ω̇ (docs/equations.md, "Rotor speed"): the blade pass at Ω̇ = 0 with its
-    inertial part repeated at Ω̇ = 1 (`sens`; the air loads once) gives Q_blades = Q0 + Q1 Ω̇,
-    hence Ω̇ = (Q_drive − Q0)/(I_d + Q1), and everything else by the same superposition."""
+    """Evaluate the right-hand side at free rotor speed (Rotor.resolve).
+
+    Ω = y[4N + 4]; the shaft balance I_d Ω̇ = Q_drive − Q_blades(Ω̇) with the blade equations,
+    whose accelerations, like the hub loads, are affine in Ω̇ (docs/equations.md, "Rotor speed"):
+    the blade pass at Ω̇ = 0 with its inertial part repeated at Ω̇ = 1 (`sens`; the air loads once)
+    gives Q_blades = Q0 + Q1 Ω̇, hence Ω̇ = (Q_drive − Q0)/(I_d + Q1), and everything else by the
+    same superposition.
+    """
     N = icfg[1]
     uf = u.copy()
     uf[U_OM] = y[4 * N + 4]
@@ -572,12 +636,15 @@ def rotor_speed(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pit
 @_njit
 def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch,
                     want_loads, work, sens, dyS, outS):
-    """With `sens` (free rotor speed, with want_loads), also the blade accelerations into dyS
+    """Evaluate the blades, the rotor coefficients and the inflow rates at the Ω, Ω̇ of `u`.
+
+    With `sens` (free rotor speed, with want_loads), also the blade accelerations into dyS
     and the hub force and moment into outS at Ω̇ + 1, from the same air loads.
     dy/dt into `dy`; hub loads and coefficients into `out`; (θ, θ̇) per blade into pitch (2, N);
     `work` is scratch of shape (NW, num_elements). The stages above, in the order of
     Rotor.evaluate: per blade pitch schedule, joint chain, inertia, restraints, aerodynamics,
-    solve, hub loads; then the rotor coefficients and the inflow rates."""
+    solve, hub loads; then the rotor coefficients and the inflow rates.
+    """
     seq, N, afkind, model = icfg[0], icfg[1], icfg[2], icfg[3]
     e, de = cfg[C_E], cfg[C_DE]
     K1, K2, vpo = cfg[C_K1], cfg[C_K2], cfg[C_VPO]
@@ -626,7 +693,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
     compressible = afkind == 0 and cfg[C_MACH_ON] < math.inf
     # table grids (TableAirfoil._uniform_grids): last cell index, start, inverse step (0: bisect)
     tab_na, tab_nm = t_alpha.size - 2, t_mach.size - 2
-    tab_a0, tab_ida, tab_m0, tab_idm = cfg[C_TAB_A0], cfg[C_TAB_INV_DA], cfg[C_TAB_M0], cfg[C_TAB_INV_DM]
+    tab_a0, tab_ida, tab_m0, tab_idm = (cfg[C_TAB_A0], cfg[C_TAB_INV_DA], cfg[C_TAB_M0],
+                                        cfg[C_TAB_INV_DM])
     for k in range(N):
         pk = psi + 2.0 * math.pi * k / N
         beta, zeta, bd, zd = y[k], y[N + k], y[2 * N + k], y[3 * N + k]
@@ -663,8 +731,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
             # ---- element aerodynamics: u_T, u_P (eqs. 54, C11) with the induced velocity, α (eqs.
             # 49d, 55, C18), c_l, c_d (airfoil.py), dL, dD (eq. 49, C5) and D1, L1 (eqs. 48, 50-51,
             # C6-C8), as Rotor.evaluate. Written out here rather than as a stage: a stage taking
-            # the element, scratch and table arrays costs an NRT incref/decref pair per array per blade
-            # (inlined or not), 20-25 % of the kernel (docs/performance.md, "Kernel stages").
+            # the element, scratch and table arrays costs an NRT incref/decref pair per array per
+            # blade (inlined or not), 20-25 % of the kernel (docs/performance.md, "Kernel stages").
             inv_a = 1.0 / cfg[C_SOUND]
             sp, cp = math.sin(pout), math.cos(pout)
             sD1 = 0.0
@@ -699,9 +767,11 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                     li = OmR * (lam0 + elem[E_XR, j] * lc)
                     uT = T0 + elem[E_RHO, j] * T1 - li * X[2]
                     uP = P0 + elem[E_RHO, j] * P1 - li * Z[2]
-                    alpha = _atan(uP / uT) + pout + elem[E_TWIST, j]   # φ = atan2(u_P, u_T) for u_T > 0
+                    # φ = atan2(u_P, u_T) for u_T > 0
+                    alpha = _atan(uP / uT) + pout + elem[E_TWIST, j]
                     qd = elem[E_QW, j] * math.sqrt(uT * uT + uP * uP)   # ½ ρ c Δr · U
-                    dL = qd * (lift_slope * alpha) * elem[E_LIFTING, j]  # _builtin with w0 = 1, wr = 0
+                    # _builtin with w0 = 1, wr = 0
+                    dL = qd * (lift_slope * alpha) * elem[E_LIFTING, j]
                     dD = qd * (d0 + d1 * alpha + d2 * alpha * alpha)
                     work[W_UT, j] = uT
                     work[W_UP, j] = uP
@@ -718,7 +788,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                     # table: α of pass (1), as below; no flat-plate sines needed
                     if not uT > 0.0:
                         alpha += math.pi if uP >= 0.0 else -math.pi
-                    al = alpha - 2.0 * math.pi if alpha >= math.pi else (alpha + 2.0 * math.pi if alpha < -math.pi else alpha)
+                    al = (alpha - 2.0 * math.pi if alpha >= math.pi
+                          else (alpha + 2.0 * math.pi if alpha < -math.pi else alpha))
                     # _table written out: as a call (not inlined) it cost 4x the lookup itself
                     if tab_ida > 0.0:   # uniform alpha grid: the cell by division (_cell)
                         ia = min(max(int((al - tab_a0) * tab_ida), 0), tab_na)
@@ -755,22 +826,27 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
                     work[W_D1, j] = dD * uT - dL * uP
                     work[W_L1, j] = dL * uT + dD * uP
                     continue
-                st = sp * elem[E_COS_TWIST, j] + cp * elem[E_SIN_TWIST, j]   # sin, cos of θ + twist
+                # sin, cos of θ + twist
+                st = sp * elem[E_COS_TWIST, j] + cp * elem[E_SIN_TWIST, j]
                 ct = cp * elem[E_COS_TWIST, j] - sp * elem[E_SIN_TWIST, j]
                 if afkind == 0 and uT != 0.0 and abs(alpha) < 2.0 * math.pi and math.isfinite(uP):
                     if not uT > 0.0:  # reverse flow: atan2 = atan of the ratio ± π
                         alpha += math.pi if uP >= 0.0 else -math.pi
-                    al = alpha - 2.0 * math.pi if alpha >= math.pi else (alpha + 2.0 * math.pi if alpha < -math.pi else alpha)
+                    al = (alpha - 2.0 * math.pi if alpha >= math.pi
+                          else (alpha + 2.0 * math.pi if alpha < -math.pi else alpha))
                     sf, cf = uP / U, uT / U
-                    factor, drag_rise = _mach_factors(cfg, U * inv_a) if compressible else (1.0, 0.0)
-                    cl, cd = _builtin(cfg, al, sf * ct + cf * st, cf * ct - sf * st, factor, drag_rise)
+                    factor, drag_rise = (_mach_factors(cfg, U * inv_a) if compressible
+                                         else (1.0, 0.0))
+                    cl, cd = _builtin(cfg, al, sf * ct + cf * st, cf * ct - sf * st, factor,
+                                      drag_rise)
                 else:
                     alpha = math.atan2(uP, uT) + pout + elem[E_TWIST, j]
                     if U > 0.0:
                         sf, cf = uP / U, uT / U
                     else:
                         sf, cf = 0.0, 1.0
-                    cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a, sf, cf, st, ct)
+                    cl, cd = _airfoil(cfg, afkind, t_alpha, t_mach, t_cl, t_cd, alpha, U * inv_a,
+                                      sf, cf, st, ct)
                 qd = elem[E_QW, j] * U
                 dL = qd * cl * elem[E_LIFTING, j]
                 dD = qd * cd
@@ -835,8 +911,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
         if want_loads:
             FA = _add(FA, fk)
             MA = _add(MA, mk)
-            fk, mk = blade_hub_loads(seq, mo, So, Io, mi, Si, Ii, B0, B1, I0, I1, Cb0, Cb1, Cz0, Cz1,
-                                     in_J1, bdd, zdd, o, u_, in_o, in_u, fk, mk)
+            fk, mk = blade_hub_loads(seq, mo, So, Io, mi, Si, Ii, B0, B1, I0, I1, Cb0, Cb1, Cz0,
+                                     Cz1, in_J1, bdd, zdd, o, u_, in_o, in_u, fk, mk)
             F = _add(F, fk)
             Mom = _add(Mom, mk)
     if sens:
@@ -851,8 +927,8 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
     Cc /= norm
     dy[4 * N] = Om
     dy[4 * N + 1], dy[4 * N + 2], dy[4 * N + 3] = inflow_rates(
-        model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT / cfg[C_TIPB2], Cs, Cc, mu, lam_free, abs(Om),
-        math.sqrt(cfg[C_TIPB2]), u[U_GE])
+        model if rho_air > 0.0 else 0, lam0, lam1, lam2, CT / cfg[C_TIPB2], Cs, Cc, mu, lam_free,
+        abs(Om), math.sqrt(cfg[C_TIPB2]), u[U_GE])
     for i in range(3):
         out[O_F + i] = F[i]
         out[O_M + i] = Mom[i]
@@ -867,7 +943,10 @@ def evaluate_blades(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out,
 
 @_njit
 def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
-    """n classical RK4 steps of dt; U holds the inputs at t0, t0 + dt/2, t0 + dt, ... (2n + 1 rows)."""
+    """Return y after n classical RK4 steps of dt.
+
+    U holds the inputs at t0, t0 + dt/2, t0 + dt, ... (2n + 1 rows).
+    """
     m = y.size
     N = icfg[1]
     k1 = np.empty(m)
@@ -884,16 +963,20 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
     y = y.copy()
     for step in range(n):
         u0, um, u1 = U[2 * step], U[2 * step + 1], U[2 * step + 2]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch, no_loads, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u0, k1, out, pitch,
+                 no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch, no_loads, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k2, out, pitch,
+                 no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch, no_loads, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, um, k3, out, pitch,
+                 no_loads, work)
         for i in range(m):
             tmp[i] = y[i] + dt * k3[i]
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch, no_loads, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, tmp, u1, k4, out, pitch,
+                 no_loads, work)
         for i in range(m):
             y[i] = y[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         y[4 * N] = y[4 * N] % (2.0 * math.pi)
@@ -901,11 +984,15 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
 
 
 @_njit
-def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, offs, U, inflow_ratio, max_angle, max_rate):
-    """Many output intervals in one call (`Pipeline.advance_many`): interval j takes ns[j] RK4 steps
-    of dts[j] over the input rows U[offs[j]:offs[j + 1]] (as `integrate`), then the state check and
-    reset of `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate), then `evaluate` with loads at
-    the interval's last row. Returns the states (B, m), outputs (B, NO), pitch (B, 2, N), codes (B,)."""
+def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, offs, U,
+                    inflow_ratio, max_angle, max_rate):
+    """Integrate many output intervals in one call (`Pipeline.advance_many`).
+
+    Interval j takes ns[j] RK4 steps of dts[j] over the input rows U[offs[j]:offs[j + 1]] (as
+    `integrate`), then the state check and reset of `Pipeline._checked` (code 1 non-finite, 2
+    angle, 3 rate), then `evaluate` with loads at the interval's last row. Returns the states
+    (B, m), outputs (B, NO), pitch (B, 2, N), codes (B,).
+    """
     B = dts.size
     m = y.size
     N = icfg[1]
@@ -917,7 +1004,8 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
     work = np.empty((NW, elem.shape[1]))
     with_loads = B > 0   # run-time True (see `integrate`)
     for b in range(B):
-        y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b], U[offs[b]:offs[b + 1]])
+        y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b],
+                      U[offs[b]:offs[b + 1]])
         code = 0
         for i in range(m):
             if not math.isfinite(y[i]):
@@ -940,21 +1028,24 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
                 y[m - 1] = om
         codes[b] = code
         Y[b] = y
-        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b], PITCH[b], with_loads, work)
+        evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, U[offs[b + 1] - 1], dy, OUT[b],
+                 PITCH[b], with_loads, work)
     return Y, OUT, PITCH, codes
 
 
 @_exact
 def interp_rows(stamps, values, times, limits, maxlen, ns, hold):
-    """`pipeline.Signal.sample_rows` and `Signal.sample`, compiled (the same operations): row r
-    interpolates linearly among the samples stamped <= limits[r], of which the last `maxlen`, at
-    times[r] (ns as float), holding the last value and slope after them and the first value
-    before them; a single sample gives its value and slope 0. The held slope is the rate
-    estimate while new samples are due: more than `hold` ns after the last sample it is 0 (a
-    held value is constant). The slope's interval width comes from the integer stamps (float64
-    ns lose 256 ns at today's epoch: 2.6e-5 of a 10 ms slope). Rows with no sample <= the limit are garbage (the callers split
-    on the count), and need two samples held. Returns (values, slopes per second, count of
-    samples <= the limit)."""
+    """Sample signal rows as `pipeline.Signal.sample_rows` and `Signal.sample` do, compiled.
+
+    The same operations: row r interpolates linearly among the samples stamped <= limits[r], of
+    which the last `maxlen`, at times[r] (ns as float), holding the last value and slope after
+    them and the first value before them; a single sample gives its value and slope 0. The held
+    slope is the rate estimate while new samples are due: more than `hold` ns after the last
+    sample it is 0 (a held value is constant). The slope's interval width comes from the integer
+    stamps (float64 ns lose 256 ns at today's epoch: 2.6e-5 of a 10 ms slope). Rows with no
+    sample <= the limit are garbage (the callers split on the count), and need two samples held.
+    Returns (values, slopes per second, count of samples <= the limit).
+    """
     K, d, S = times.size, values.shape[1], stamps.size
     val = np.empty((K, d))
     sl = np.empty((K, d))
