@@ -1,12 +1,15 @@
-"""The evaluator's overview plot (matplotlib, Agg backend, imported only when a plot is asked for).
+"""The evaluator's overview plot (matplotlib, Agg backend).
+
+matplotlib is imported only when a plot is asked for.
 
 One PNG, 3 × 3 panels: left column flap, lag and pitch against time (blade 1, thin, and the
-multiblade coordinates: coning and first-harmonic tilt a1, b1, collective and cyclic lag, collective
-and cyclic pitch A1s, B1s); middle column every blade's angle against its own azimuth ψ_k (all
-samples, coloured by time, so trim changes show as separate loops); right column hub force, hub moment (published hub frame, x forward, y left,
-z up along the shaft) and the inflow states. With `flight` (the demo), a fourth row shows the
-flight: airspeed, ground speed and wind; the hub height over the ground and the climb rate; the
-rotor speed Ω and, with the free rotor speed, the drive torque.
+multiblade coordinates: coning and first-harmonic tilt a1, b1, collective and cyclic lag,
+collective and cyclic pitch A1s, B1s); middle column every blade's angle against its own azimuth
+ψ_k (all samples, coloured by time, so trim changes show as separate loops); right column hub
+force, hub moment (published hub frame, x forward, y left, z up along the shaft) and the inflow
+states. With `flight` (the demo), a fourth row shows the flight: airspeed, ground speed and wind;
+the hub height over the ground and the climb rate; the rotor speed Ω and, with the free rotor
+speed, the drive torque.
 """
 from __future__ import annotations
 
@@ -38,16 +41,19 @@ def plot_table(path: str | Path, columns: Sequence[str], table: np.ndarray, num_
     N = num_blades
     psi1 = table[:, col["rotor_azimuth"]]
     rows = 4 if flight is not None else 3
-    fig, axes = plt.subplots(rows, 3, figsize=(17, 11 + 3.5 * (rows - 3)), constrained_layout=True)
+    fig, axes = plt.subplots(rows, 3, figsize=(17, 11 + 3.5 * (rows - 3)),
+                             constrained_layout=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     names = {"flap": ("β0 coning", "a1 (aft tilt)", "b1 (tilt to ψ=90°)"),
              "lag": ("ζ0 collective", "ζ1c", "ζ1s"),
              "pitch": ("θ collective", "A1s", "B1s")}
-    for row, (what, label) in enumerate((("flap", "flap β"), ("lag", "lag ζ (+ lagging)"), ("pitch", "pitch θ"))):
+    for row, (what, label) in enumerate((("flap", "flap β"), ("lag", "lag ζ (+ lagging)"),
+                                         ("pitch", "pitch θ"))):
         ax_t, ax_p = axes[row, 0], axes[row, 1]
         q = np.stack([table[:, col[f"blade_{k}_{what}"]] for k in range(1, N + 1)], axis=1)
         psik = psi1[:, None] + 2.0 * math.pi * np.arange(N)[None, :] / N
-        # multiblade coordinates: q_k = q0 − qc cos ψ_k − qs sin ψ_k (flap and pitch sign convention)
+        # multiblade coordinates (flap and pitch sign convention):
+        # q_k = q0 − qc cos ψ_k − qs sin ψ_k
         q0 = q.mean(axis=1)
         qc = -2.0 / N * (q * np.cos(psik)).sum(axis=1) if N >= 3 else None
         qs = -2.0 / N * (q * np.sin(psik)).sum(axis=1) if N >= 3 else None
