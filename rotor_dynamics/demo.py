@@ -1,7 +1,8 @@
 """rotor-dynamics-demo: two UH-60A flights, recorded as bags, evaluated offline, summarised.
 
     rotor-dynamics-demo [--output demo_output] [--force] [--duration-scale S] [--speed KT]
-                        [--wind KT] [--weight LB] [--drag-area M2] [--set NAME=VALUE ...] [--quiet]
+                        [--wind KT] [--weight LB] [--drag-area M2] [--set NAME=VALUE ...]
+                        [--quiet]
 
 The main flight, ``uh60_flight`` (nominal 115 s; every phase length is multiplied by
 ``--duration-scale``), c.g. 60 m over flat ground (z = 0) until the approach:
@@ -59,8 +60,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .core.trim import (KNOT, POUND, FlightCondition, TrimResult, attitude_matrix, attitude_quaternion,
-                        hover_attitude, trim)
+from .core.trim import (KNOT, POUND, FlightCondition, TrimResult, attitude_matrix,
+                        attitude_quaternion, hover_attitude, trim)
 
 PROG = "rotor-dynamics-demo"
 NS = 1_000_000_000
@@ -69,8 +70,8 @@ INPUT_NAME, OUTPUT_NAME = "uh60_flight", "uh60_rotor"
 CSV_NAME, PNG_NAME, SUMMARY_NAME = "uh60_rotor.csv", "uh60_rotor.png", "summary.txt"
 AUTO_INPUT, AUTO_OUTPUT = "uh60_autorotation", "uh60_autorotation_rotor"
 AUTO_CSV, AUTO_PNG = "uh60_autorotation_rotor.csv", "uh60_autorotation_rotor.png"
-DEMO_FILES = (INPUT_NAME, OUTPUT_NAME, CSV_NAME, PNG_NAME, AUTO_INPUT, AUTO_OUTPUT, AUTO_CSV, AUTO_PNG,
-              SUMMARY_NAME)
+DEMO_FILES = (INPUT_NAME, OUTPUT_NAME, CSV_NAME, PNG_NAME, AUTO_INPUT, AUTO_OUTPUT, AUTO_CSV,
+              AUTO_PNG, SUMMARY_NAME)
 PULLUP_G = 0.10   # the built-in airfoil stalls at 12°: at 120 kt the UH-60 model has little margin
 RATES = {"odom": 50.0, "imu": 100.0, "accel": 50.0, "controls": 50.0, "wind": 50.0}
 WIND_KT = 20.0          # the crosswind leg's wind, from the right of the course
@@ -127,7 +128,10 @@ class Phase:
 
 
 class Pchip:
-    """Monotone piecewise-cubic interpolation (Fritsch-Carlson) with its derivative; held outside."""
+    """Monotone piecewise-cubic interpolation (Fritsch-Carlson) with its derivative.
+
+    Held constant outside the knots.
+    """
 
     def __init__(self, x: np.ndarray, y: np.ndarray) -> None:
         self.x, self.y = np.asarray(x, float), np.asarray(y, float)
@@ -146,9 +150,11 @@ class Pchip:
         h = self.x[k + 1] - self.x[k]
         s = (t - self.x[k]) / h
         y0, y1, m0, m1 = self.y[k], self.y[k + 1], self.m[k], self.m[k + 1]
-        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        h00, h10, h01, h11 = (2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
+                              -2 * s**3 + 3 * s**2, s**3 - s**2)
         val = h00 * y0 + h10 * h * m0 + h01 * y1 + h11 * h * m1
-        d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        d00, d10, d01, d11 = (6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1,
+                              -6 * s**2 + 6 * s, 3 * s**2 - 2 * s)
         der = (d00 * y0 + d01 * y1) / h + d10 * m0 + d11 * m1
         return val, der
 
@@ -238,20 +244,27 @@ class Flight:
                 res = trim(params, fc, guess=prev)
                 if not res.converged:
                     res2 = trim(params, fc)   # from scratch
-                    res = res2 if np.linalg.norm(res2.residual) < np.linalg.norm(res.residual) else res
+                    res = (res2 if np.linalg.norm(res2.residual) < np.linalg.norm(res.residual)
+                           else res)
                 cache[k] = res
                 if log:
                     h = "" if fc.height is None else f"  h={fc.height:5.1f} m"
-                    log(f"  trim t={t:6.2f} s  V={fc.speed / KNOT:5.1f} kt  climb={fc.climb_rate:5.2f} m/s  "
-                        f"turn={math.degrees(fc.turn_rate):5.2f} deg/s  accel={fc.acceleration[0]:+5.2f},"
+                    log(f"  trim t={t:6.2f} s  V={fc.speed / KNOT:5.1f} kt  "
+                        f"climb={fc.climb_rate:5.2f} m/s  "
+                        f"turn={math.degrees(fc.turn_rate):5.2f} deg/s  "
+                        f"accel={fc.acceleration[0]:+5.2f},"
                         f"{fc.acceleration[1]:+5.2f},{fc.acceleration[2]:+5.2f} m/s²{h}"
-                        f"  → θ0={math.degrees(res.collective):5.2f} A1s={math.degrees(res.lateral_cyclic):+5.2f} "
-                        f"B1s={math.degrees(res.longitudinal_cyclic):+5.2f} pitch={math.degrees(res.pitch):+5.2f} "
-                        f"roll={math.degrees(res.roll):+6.2f} deg{'' if res.converged else '  (NOT CONVERGED)'}")
+                        f"  → θ0={math.degrees(res.collective):5.2f} "
+                        f"A1s={math.degrees(res.lateral_cyclic):+5.2f} "
+                        f"B1s={math.degrees(res.longitudinal_cyclic):+5.2f} "
+                        f"pitch={math.degrees(res.pitch):+5.2f} "
+                        f"roll={math.degrees(res.roll):+6.2f} deg"
+                        f"{'' if res.converged else '  (NOT CONVERGED)'}")
             results.append(cache[k])
             prev = cache[k] if cache[k].converged else prev
         for name, attr in (("collective", "collective"), ("lateral_cyclic", "lateral_cyclic"),
-                           ("longitudinal_cyclic", "longitudinal_cyclic"), ("pitch", "pitch"), ("roll", "roll")):
+                           ("longitudinal_cyclic", "longitudinal_cyclic"), ("pitch", "pitch"),
+                           ("roll", "roll")):
             self.interp[name] = Pchip(self.knots, np.array([getattr(r, attr) for r in results]))
         return results
 
@@ -298,7 +311,8 @@ class Flight:
         cx, sx = math.cos(roll), math.sin(roll)
         Ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
         Rx = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-        return Rx.T @ (Ry.T @ np.array([0.0, 0.0, yaw_d])) + Rx.T @ np.array([0.0, -pitch_d, 0.0]) + np.array([roll_d, 0.0, 0.0])
+        return (Rx.T @ (Ry.T @ np.array([0.0, 0.0, yaw_d]))
+                + Rx.T @ np.array([0.0, -pitch_d, 0.0]) + np.array([roll_d, 0.0, 0.0]))
 
     def _rates_at(self, t: float) -> np.ndarray:
         p, pd = self.interp["pitch"](t)
@@ -355,7 +369,8 @@ def uh60_flight(speed_kt: float = 120.0, scale: float = 1.0, bank_deg: float = 2
                                        turn=12.0, approach=30.0, final=6.0).items()}
     f = Flight(altitude)
     ramp = (0.0, 0.25, 0.5, 0.75, 1.0)
-    f.add("start-up", d["startup"])    # hover while the blades settle from rest (lag: light damping)
+    # hover while the blades settle from rest (lag: light damping)
+    f.add("start-up", d["startup"])
     f.add("hover", d["hover"])
     f.speed.ramp(f.duration, d["accelerate"], V)
     f.add("accelerate", d["accelerate"], ramp)
@@ -445,7 +460,8 @@ def autorotation_descent(params: dict, speed: float, weight: float, drag_area: f
 
 
 # -- the input bag ----------------------------------------------------------------------------
-def write_flight_bag(path: Path, flight: Flight, omega: float, storage: str = "sqlite3", t0_ns: int = 1_700_000_000 * NS) -> dict[str, int]:
+def write_flight_bag(path: Path, flight: Flight, omega: float, storage: str = "sqlite3",
+                     t0_ns: int = 1_700_000_000 * NS) -> dict[str, int]:
     """Write the demo's input topics; returns message counts. `path` must not exist."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -453,7 +469,8 @@ def write_flight_bag(path: Path, flight: Flight, omega: float, storage: str = "s
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
-    V3, Quat, Point = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"], T["geometry_msgs/msg/Point"]
+    V3, Quat, Point = (T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"],
+                       T["geometry_msgs/msg/Point"])
     Pose, PoseCov = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseWithCovariance"]
     Twist, TwistCov = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/TwistWithCovariance"]
     Odometry, Imu = T["nav_msgs/msg/Odometry"], T["sensor_msgs/msg/Imu"]
@@ -486,22 +503,25 @@ def write_flight_bag(path: Path, flight: Flight, omega: float, storage: str = "s
             drive = flight.drive_torque(times)
             for i in range(n):
                 psi = (omega * times[i]) % (2.0 * math.pi)
-                if flight.drive is None:   # prescribed rotor speed: Ω is the rotor joint's velocity
+                if flight.drive is None:  # prescribed rotor speed: Ω is the rotor joint's velocity
                     om, effort = omega, np.zeros(0, dtype=np.float64)
-                else:                      # free rotor speed: Ω not known, the effort drives it
+                else:                     # free rotor speed: Ω not known, the effort drives it
                     om, effort = math.nan, np.array([math.nan] * 3 + [drive[i]], dtype=np.float64)
                 msg = JointState(header=header(stamps[i], ""),
-                                 name=["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"],
+                                 name=["collective", "lateral_cyclic", "longitudinal_cyclic",
+                                       "rotor"],
                                  position=np.array([*pos[i], psi], dtype=np.float64),
                                  velocity=np.array([*vel[i], om], dtype=np.float64), effort=effort)
-                records.append((int(stamps[i]), kind, ts.serialize_cdr(msg, "sensor_msgs/msg/JointState")))
+                records.append((int(stamps[i]), kind,
+                                ts.serialize_cdr(msg, "sensor_msgs/msg/JointState")))
             continue
         if kind == "wind":
             W = flight.wind.value(times)[0]
             wind = np.stack([np.zeros(n), W, np.zeros(n)], axis=1) if flight.has_wind else None
             for i in range(n if wind is not None else 0):   # world frame: the odometry's
                 msg = Vector3Stamped(header=header(stamps[i], "odom"), vector=v3(wind[i]))
-                records.append((int(stamps[i]), kind, ts.serialize_cdr(msg, "geometry_msgs/msg/Vector3Stamped")))
+                records.append((int(stamps[i]), kind,
+                                ts.serialize_cdr(msg, "geometry_msgs/msg/Vector3Stamped")))
             counts[kind] = n if wind is not None else 0
             continue
         if rate not in kin:
@@ -513,36 +533,47 @@ def write_flight_bag(path: Path, flight: Flight, omega: float, storage: str = "s
             pos_w[:, 2] = k["height"]   # over flat ground at z = 0 (ground_height)
             for i in range(n):
                 msg = Odometry(header=header(stamps[i], "odom"), child_frame_id="base_link",
-                               pose=PoseCov(pose=Pose(position=Point(x=float(pos_w[i, 0]), y=float(pos_w[i, 1]), z=float(pos_w[i, 2])),
-                                                      orientation=quat(k["q"][i])), covariance=cov6),
-                               twist=TwistCov(twist=Twist(linear=v3(k["v_b"][i]), angular=v3(k["w_b"][i])), covariance=cov6))
-                records.append((int(stamps[i]), kind, ts.serialize_cdr(msg, "nav_msgs/msg/Odometry")))
+                               pose=PoseCov(pose=Pose(position=Point(x=float(pos_w[i, 0]),
+                                                                     y=float(pos_w[i, 1]),
+                                                                     z=float(pos_w[i, 2])),
+                                                      orientation=quat(k["q"][i])),
+                                            covariance=cov6),
+                               twist=TwistCov(twist=Twist(linear=v3(k["v_b"][i]),
+                                                          angular=v3(k["w_b"][i])),
+                                              covariance=cov6))
+                records.append((int(stamps[i]), kind,
+                                ts.serialize_cdr(msg, "nav_msgs/msg/Odometry")))
         elif kind == "imu":
             for i in range(n):
-                msg = Imu(header=header(stamps[i], "base_link"), orientation=quat(k["q"][i]), orientation_covariance=cov3,
+                msg = Imu(header=header(stamps[i], "base_link"), orientation=quat(k["q"][i]),
+                          orientation_covariance=cov3,
                           angular_velocity=v3(k["w_b"][i]), angular_velocity_covariance=cov3,
                           linear_acceleration=v3(k["f_b"][i]), linear_acceleration_covariance=cov3)
-                records.append((int(stamps[i]), kind, ts.serialize_cdr(msg, "sensor_msgs/msg/Imu")))
+                records.append((int(stamps[i]), kind,
+                                ts.serialize_cdr(msg, "sensor_msgs/msg/Imu")))
         else:
             for i in range(n):
                 msg = AccelStamped(header=header(stamps[i], "base_link"),
                                    accel=Accel(linear=v3(k["a_b"][i]), angular=v3(k["wd_b"][i])))
-                records.append((int(stamps[i]), kind, ts.serialize_cdr(msg, "geometry_msgs/msg/AccelStamped")))
+                records.append((int(stamps[i]), kind,
+                                ts.serialize_cdr(msg, "geometry_msgs/msg/AccelStamped")))
     records.sort(key=lambda r: (r[0], r[1]))
-    types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu", "accel": "geometry_msgs/msg/AccelStamped",
-             "controls": "sensor_msgs/msg/JointState", "wind": "geometry_msgs/msg/Vector3Stamped"}
+    types = {"odom": "nav_msgs/msg/Odometry", "imu": "sensor_msgs/msg/Imu",
+             "accel": "geometry_msgs/msg/AccelStamped", "controls": "sensor_msgs/msg/JointState",
+             "wind": "geometry_msgs/msg/Vector3Stamped"}
     if not flight.has_wind:
         del types["wind"], counts["wind"]
     with Writer(path, version=9, storage_plugin=plugin) as writer:
-        conns = {kind: writer.add_connection(f"/{kind}", types[kind], typestore=ts) for kind in types}
+        conns = {kind: writer.add_connection(f"/{kind}", types[kind], typestore=ts)
+                 for kind in types}
         for t_ns, kind, raw in records:
             writer.write(conns[kind], t_ns, raw)
     return counts
 
 
 # -- summary -------------------------------------------------------------------------------
-def phase_summary(flight: Flight, columns: Sequence[str], table: np.ndarray, num_blades: int, t0_ns: int,
-                  params: dict | None = None) -> list[dict[str, Any]]:
+def phase_summary(flight: Flight, columns: Sequence[str], table: np.ndarray, num_blades: int,
+                  t0_ns: int, params: dict | None = None) -> list[dict[str, Any]]:
     """Per-phase means of the flight and of the evaluator's table.
 
     Airspeed, ground speed, wind, climb rate, hub height over R, Ω (% of `rotor_speed`), drive
@@ -573,15 +604,20 @@ def phase_summary(flight: Flight, columns: Sequence[str], table: np.ndarray, num
             continue
         a1 = float(-2.0 * np.mean(beta[m] * np.cos(psi[m])))
         b1 = float(-2.0 * np.mean(beta[m] * np.sin(psi[m])))
-        rows.append(dict(phase=ph.name, start=ph.start, end=ph.end, speed_kt=float(np.mean(V[m])) / KNOT,
-                         ground_kt=float(np.mean(ground[m])) / KNOT, wind_kt=float(np.mean(np.abs(W[m]))) / KNOT,
+        rows.append(dict(phase=ph.name, start=ph.start, end=ph.end,
+                         speed_kt=float(np.mean(V[m])) / KNOT,
+                         ground_kt=float(np.mean(ground[m])) / KNOT,
+                         wind_kt=float(np.mean(np.abs(W[m]))) / KNOT,
                          climb=float(np.mean(Vz[m])), z_over_r=float(np.mean(z_hub[m])) / radius,
                          omega=float(np.mean(omega[m])),
                          omega_pct=100.0 * float(np.mean(omega[m])) / p.get("rotor_speed", 27.0),
                          drive=float(np.mean(drive[m])),
-                         coning=float(np.mean(beta[m])), a1=a1, b1=b1, flapback=a1 + float(np.mean(ctl[m, 2])),
-                         lag=float(np.mean(zeta[m])), thrust=float(np.mean(table[m, col["thrust"]])),
-                         torque=float(np.mean(table[m, col["torque"]])), power=float(np.mean(table[m, col["power"]])),
+                         coning=float(np.mean(beta[m])), a1=a1, b1=b1,
+                         flapback=a1 + float(np.mean(ctl[m, 2])),
+                         lag=float(np.mean(zeta[m])),
+                         thrust=float(np.mean(table[m, col["thrust"]])),
+                         torque=float(np.mean(table[m, col["torque"]])),
+                         power=float(np.mean(table[m, col["power"]])),
                          lambda0=float(np.mean(table[m, col["lambda0"]])), samples=int(m.sum())))
     return rows
 
@@ -608,8 +644,8 @@ DRIVE_COLUMN = ("drive kN·m", 12, ".1f", lambda r, w: r["drive"] / 1e3)
 OMEGA_COLUMN = ("Ω rad/s", 9, ".2f", lambda r, w: r["omega"])
 
 
-def format_summary(rows: list[dict[str, Any]], weight: float, hub_weight: float, title: str | None = None,
-                   drive: bool = False) -> str:
+def format_summary(rows: list[dict[str, Any]], weight: float, hub_weight: float,
+                   title: str | None = None, drive: bool = False) -> str:
     """Format the per-phase table.
 
     V is the airspeed, Vg the ground speed, vz the climb rate, z/R the hub height over the
@@ -620,11 +656,12 @@ def format_summary(rows: list[dict[str, Any]], weight: float, hub_weight: float,
         k = [c[0] for c in cols].index("Ω %")
         cols = cols[:k] + (OMEGA_COLUMN,) + cols[k:] + (DRIVE_COLUMN,)
     head = f"{'phase':<13}{'time s':>12}" + "".join(f"{h:>{w}}" for h, w, _, _ in cols)
-    lines = [title or (f"UH-60A main rotor, weight {weight / 1e3:.1f} kN ({weight / POUND:,.0f} lb); "
-                       "angles in deg, a1/b1 relative to the shaft, a1+B1s relative to the no-feathering plane "
-                       "(flapback);"),
-             f"V airspeed, Vg ground speed, vz climb rate, z/R hub height over the ground / R; thrust is the hub "
-             f"load along the shaft (the aircraft less its blades weighs {hub_weight / 1e3:.1f} kN)",
+    lines = [title or (f"UH-60A main rotor, weight {weight / 1e3:.1f} kN "
+                       f"({weight / POUND:,.0f} lb); angles in deg, a1/b1 relative to the shaft, "
+                       "a1+B1s relative to the no-feathering plane (flapback);"),
+             "V airspeed, Vg ground speed, vz climb rate, z/R hub height over the ground / R; "
+             "thrust is the hub load along the shaft (the aircraft less its blades weighs "
+             f"{hub_weight / 1e3:.1f} kN)",
              head, "-" * len(head)]
     for r in rows:
         lines.append(f"{r['phase']:<13}{r['start']:>5.1f}-{r['end']:<6.1f}"
@@ -674,11 +711,13 @@ def run(output: Path, *, force: bool = False, scale: float = 1.0, speed_kt: floa
     from .evaluate import Progress, evaluate_bags
 
     if quiet:
-        log = (lambda *_a, **_k: None)
+        def log(*_a, **_k):
+            return None
     output = Path(output)
     existing = [output / n for n in DEMO_FILES if os.path.lexists(output / n)]
     if existing and not force:
-        raise DemoError(f"{output} already holds demo results ({', '.join(p.name for p in existing)}); "
+        raise DemoError(f"{output} already holds demo results "
+                        f"({', '.join(p.name for p in existing)}); "
                         "use --force to replace them or --output to choose another directory")
     user = dict(overrides or {})
     params = load_parameters(["uh60"], {**GROUND_EFFECT, **user})
@@ -691,90 +730,114 @@ def run(output: Path, *, force: bool = False, scale: float = 1.0, speed_kt: floa
     x_h, y_h, z_h = params["hub_position"]
     hub_up = (x_h * math.sin(pitch_h) + y_h * math.cos(pitch_h) * math.sin(roll_h)
               + z_h * math.cos(pitch_h) * math.cos(roll_h))
-    flight = uh60_flight(speed_kt, scale, wind_kt=wind_kt, final_height=IGE_HUB_HEIGHT * R - hub_up)
+    flight = uh60_flight(speed_kt, scale, wind_kt=wind_kt,
+                         final_height=IGE_HUB_HEIGHT * R - hub_up)
     t_start = time.monotonic()
-    log(f"{PROG}: trimming the UH-60A at {len(flight.knots)} points of a {flight.duration:.1f} s flight ...")
+    log(f"{PROG}: trimming the UH-60A at {len(flight.knots)} points of a "
+        f"{flight.duration:.1f} s flight ...")
     flight.trim_knots(params, weight, drag_area, log=log)
-    cruise_trim = trim(params_free, FlightCondition(speed=speed_kt * KNOT, weight=weight, drag_area=drag_area))
+    cruise_trim = trim(params_free, FlightCondition(speed=speed_kt * KNOT, weight=weight,
+                                                    drag_area=drag_area))
     auto_kt = speed_kt
-    log(f"{PROG}: engine failure at {speed_kt:.0f} kt: the steady autorotation at {auto_kt:.0f} kt ...")
-    level, auto = autorotation_descent(params_free, auto_kt * KNOT, weight, drag_area, guess=cruise_trim, log=log)
+    log(f"{PROG}: engine failure at {speed_kt:.0f} kt: the steady autorotation at "
+        f"{auto_kt:.0f} kt ...")
+    level, auto = autorotation_descent(params_free, auto_kt * KNOT, weight, drag_area,
+                                       guess=cruise_trim, log=log)
     descent = -auto.condition.climb_rate
-    log(f"{PROG}: autorotation at {auto_kt:.0f} kt: descent {descent:.2f} m/s ({descent / 0.3048 * 60:,.0f} ft/min; "
+    log(f"{PROG}: autorotation at {auto_kt:.0f} kt: descent {descent:.2f} m/s "
+        f"({descent / 0.3048 * 60:,.0f} ft/min; "
         f"energy estimate P_level/W = {level.power / weight:.2f} m/s)")
     failure = autorotation_flight(speed_kt, descent)
     failure.drive = (failure.failure_time, cruise_trim.torque)
-    log(f"{PROG}: trimming the engine failure at {len(failure.knots)} points of a {failure.duration:.1f} s flight ...")
-    failure.trim_knots(params_free, weight, drag_area, log=log, seeds=[cruise_trim, auto, level], ground=False)
+    log(f"{PROG}: trimming the engine failure at {len(failure.knots)} points of a "
+        f"{failure.duration:.1f} s flight ...")
+    failure.trim_knots(params_free, weight, drag_area, log=log, seeds=[cruise_trim, auto, level],
+                       ground=False)
     t_trim = time.monotonic() - t_start
     output.mkdir(parents=True, exist_ok=True)
     for p in existing:   # --force: replace only the demo's own files
         shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
     counts = _write_bag(output, INPUT_NAME, flight, omega)
-    log(f"{PROG}: wrote {output / INPUT_NAME} (sqlite3; " + ", ".join(f"/{k} {v}" for k, v in counts.items()) + ")")
+    log(f"{PROG}: wrote {output / INPUT_NAME} (sqlite3; "
+        + ", ".join(f"/{k} {v}" for k, v in counts.items()) + ")")
     counts = _write_bag(output, AUTO_INPUT, failure, omega)
-    log(f"{PROG}: wrote {output / AUTO_INPUT} (sqlite3; " + ", ".join(f"/{k} {v}" for k, v in counts.items()) + ")")
+    log(f"{PROG}: wrote {output / AUTO_INPUT} (sqlite3; "
+        + ", ".join(f"/{k} {v}" for k, v in counts.items()) + ")")
     t_eval = time.monotonic()
     t0_ns = 1_700_000_000 * NS
     N = params["num_blades"]
     blade_mass = N * Rotor(params).props.total_mass
     hub_weight = weight - blade_mass * params["gravity"]
     progress = Progress(enabled=None if not quiet else False)
-    log(f"{PROG}: evaluating {INPUT_NAME} with config/uh60.yaml, ground_effect_model: cheeseman_bennett ...")
+    log(f"{PROG}: evaluating {INPUT_NAME} with config/uh60.yaml, "
+        "ground_effect_model: cheeseman_bennett ...")
     summary = evaluate_bags([output / INPUT_NAME], output / OUTPUT_NAME, params, storage="mcap",
                             csv=output / CSV_NAME, progress=progress)
     _plot(output / PNG_NAME, flight, summary, params,
-          f"UH-60A demo flight: hover, {speed_kt:.0f} kt, {wind_kt:.0f} kt crosswind, pull-up, 25° turn, "
-          f"approach to a hover in ground effect ({weight_lb:,.0f} lb, config/uh60.yaml, ground effect on)")
+          f"UH-60A demo flight: hover, {speed_kt:.0f} kt, {wind_kt:.0f} kt crosswind, pull-up, "
+          f"25° turn, approach to a hover in ground effect ({weight_lb:,.0f} lb, "
+          "config/uh60.yaml, ground effect on)")
     log(summary.line(str(output / OUTPUT_NAME)))
     log(f"{PROG}: evaluating {AUTO_INPUT} with config/uh60.yaml, rotor_speed_mode: free ...")
-    summary_auto = evaluate_bags([output / AUTO_INPUT], output / AUTO_OUTPUT, params_free, storage="mcap",
-                                 csv=output / AUTO_CSV, progress=progress)
+    summary_auto = evaluate_bags([output / AUTO_INPUT], output / AUTO_OUTPUT, params_free,
+                                 storage="mcap", csv=output / AUTO_CSV, progress=progress)
     _plot(output / AUTO_PNG, failure, summary_auto, params_free,
           f"UH-60A engine failure at {speed_kt:.0f} kt and autorotation at {auto_kt:.0f} kt "
           f"({weight_lb:,.0f} lb, config/uh60.yaml, rotor_speed_mode: free)")
     log(summary_auto.line(str(output / AUTO_OUTPUT)))
     t_eval = time.monotonic() - t_eval
     rows = phase_summary(flight, summary.columns, summary.table, N, t0_ns, params)
-    rows_auto = phase_summary(failure, summary_auto.columns, summary_auto.table, N, t0_ns, params_free)
+    rows_auto = phase_summary(failure, summary_auto.columns, summary_auto.table, N, t0_ns,
+                              params_free)
     text = format_summary(rows, weight, hub_weight)
     text_auto = format_summary(
         rows_auto, weight, hub_weight, drive=True,
         title=(f"Engine failure ({AUTO_INPUT}): rotor speed free (drivetrain_inertia "
-               f"{params_free['drivetrain_inertia']:.0f} kg m²), drive torque {cruise_trim.torque / 1e3:.1f} kN·m "
-               f"(the cruise trim's) cut to 0 at t = {failure.failure_time:.1f} s, collective from "
-               f"{PILOT_DELAY:.0f} s later; steady autorotation at {auto_kt:.0f} kt, {descent:.2f} m/s down"))
+               f"{params_free['drivetrain_inertia']:.0f} kg m²), drive torque "
+               f"{cruise_trim.torque / 1e3:.1f} kN·m (the cruise trim's) cut to 0 at "
+               f"t = {failure.failure_time:.1f} s, collective from {PILOT_DELAY:.0f} s later; "
+               f"steady autorotation at {auto_kt:.0f} kt, {descent:.2f} m/s down"))
     (output / SUMMARY_NAME).write_text(text + "\n\n" + text_auto + "\n")
     print(text)
     print()
     print(text_auto)
-    log(f"{PROG}: trim {t_trim:.1f} s, evaluation {t_eval:.1f} s for {flight.duration + failure.duration:.1f} s "
-        f"of flight; results in {output}/ ({', '.join(DEMO_FILES)})")
-    return dict(rows=rows, rows_auto=rows_auto, summary=summary, summary_auto=summary_auto, flight=flight,
-                failure=failure, weight=weight, hub_weight=hub_weight, cruise_trim=cruise_trim, level=level,
-                auto=auto)
+    log(f"{PROG}: trim {t_trim:.1f} s, evaluation {t_eval:.1f} s for "
+        f"{flight.duration + failure.duration:.1f} s of flight; "
+        f"results in {output}/ ({', '.join(DEMO_FILES)})")
+    return dict(rows=rows, rows_auto=rows_auto, summary=summary, summary_auto=summary_auto,
+                flight=flight, failure=failure, weight=weight, hub_weight=hub_weight,
+                cruise_trim=cruise_trim, level=level, auto=auto)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     from .core.schema import ParameterError
     from .evaluate import EvalError, parse_set
 
-    ap = argparse.ArgumentParser(prog=PROG, description="Generate two UH-60A flight bags (a flight with a "
-                                 "crosswind leg and an approach into ground effect; an engine failure and "
-                                 "autorotation), evaluate them offline and summarise the rotor's response.")
-    ap.add_argument("--output", default="demo_output", help="directory for the results (default demo_output)")
-    ap.add_argument("--force", action="store_true", help="replace earlier demo results in the output directory")
+    ap = argparse.ArgumentParser(
+        prog=PROG,
+        description="Generate two UH-60A flight bags (a flight with a crosswind leg and an "
+                    "approach into ground effect; an engine failure and autorotation), evaluate "
+                    "them offline and summarise the rotor's response.")
+    ap.add_argument("--output", default="demo_output",
+                    help="directory for the results (default demo_output)")
+    ap.add_argument("--force", action="store_true",
+                    help="replace earlier demo results in the output directory")
     ap.add_argument("--duration-scale", type=float, default=1.0, metavar="S",
-                    help="multiply every phase length of the main flight by S (default 1: 115 s of flight); "
-                         "shorter phases mean harder accelerations (the engine failure keeps its 40 s)")
-    ap.add_argument("--speed", type=float, default=120.0, metavar="KT", help="cruise speed in knots (default 120)")
+                    help="multiply every phase length of the main flight by S (default 1: 115 s "
+                         "of flight); shorter phases mean harder accelerations (the engine "
+                         "failure keeps its 40 s)")
+    ap.add_argument("--speed", type=float, default=120.0, metavar="KT",
+                    help="cruise speed in knots (default 120)")
     ap.add_argument("--wind", type=float, default=WIND_KT, metavar="KT",
-                    help=f"crosswind of the crosswind leg in knots (default {WIND_KT:g}; 0: no crosswind leg)")
-    ap.add_argument("--weight", type=float, default=16_000.0, metavar="LB", help="gross weight in lb (default 16000)")
+                    help=f"crosswind of the crosswind leg in knots (default {WIND_KT:g}; "
+                         "0: no crosswind leg)")
+    ap.add_argument("--weight", type=float, default=16_000.0, metavar="LB",
+                    help="gross weight in lb (default 16000)")
     ap.add_argument("--drag-area", type=float, default=2.3, metavar="M2",
                     help="fuselage equivalent flat-plate area in m² (default 2.3)")
     ap.add_argument("--set", action="append", default=[], dest="overrides", metavar="NAME=VALUE",
-                    help="override a uh60.yaml parameter for trim and evaluation (e.g. azimuth_step=0.17)")
+                    help="override a uh60.yaml parameter for trim and evaluation "
+                         "(e.g. azimuth_step=0.17)")
     ap.add_argument("--quiet", action="store_true", help="print only the summary table")
     args = ap.parse_args(argv)
     if not (0.05 <= args.duration_scale <= 10.0):
