@@ -1,6 +1,8 @@
-"""The built-in demo from a fresh checkout: runs, leaves its results (two flights), refuses to
-overwrite them, its summary is physically sensible, and its crosswind leg, hover in ground
-effect and engine failure agree with hand-computed physics.
+"""Tests of the built-in demo, flown from a fresh checkout.
+
+The demo runs, leaves its results (two flights), refuses to overwrite them, its summary is
+physically sensible, and its crosswind leg, hover in ground effect and engine failure agree with
+hand-computed physics.
 
 "Fresh checkout" = the files git would put in a clone of the current working tree (tracked plus
 untracked-but-not-ignored), copied to a temporary directory; so no .venv, no demo_output, no
@@ -21,18 +23,22 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-ARGS = ["--duration-scale", "1.0", "--speed", "60", "--set", "azimuth_step=0.1745", "--set", "num_elements=10"]
+ARGS = ["--duration-scale", "1.0", "--speed", "60",
+        "--set", "azimuth_step=0.1745", "--set", "num_elements=10"]
 
 
 def fresh_checkout(dest: Path) -> Path:
     try:
-        files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                               capture_output=True, check=True).stdout.decode().split("\0")
+        files = subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=ROOT, capture_output=True, check=True).stdout.decode().split("\0")
     except (OSError, subprocess.CalledProcessError):
         files = None
     if files is None:
-        shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(".venv", "demo_output", "__pycache__", ".git",
-                                                                  ".pytest_cache", "build", "install", "log"))
+        shutil.copytree(ROOT, dest,
+                        ignore=shutil.ignore_patterns(".venv", "demo_output", "__pycache__",
+                                                      ".git", ".pytest_cache", "build",
+                                                      "install", "log"))
         return dest
     for f in filter(None, files):
         src = ROOT / f
@@ -44,7 +50,8 @@ def fresh_checkout(dest: Path) -> Path:
 
 def run_demo(clone: Path, *extra):
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    return subprocess.run([sys.executable, "-m", "rotor_dynamics.demo", "--output", "demo_output", *ARGS, *extra],
+    return subprocess.run([sys.executable, "-m", "rotor_dynamics.demo", "--output", "demo_output",
+                           *ARGS, *extra],
                           cwd=clone, capture_output=True, text=True, env=env, timeout=900)
 
 
@@ -52,15 +59,17 @@ def run_demo(clone: Path, *extra):
 def demo(tmp_path_factory):
     clone = fresh_checkout(tmp_path_factory.mktemp("clone") / "rotor_dynamics")
     assert not (clone / ".venv").exists() and not (clone / "demo_output").exists()
-    which = subprocess.run([sys.executable, "-c", "import rotor_dynamics; print(rotor_dynamics.__file__)"], cwd=clone,
-                           capture_output=True, text=True, env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    which = subprocess.run([sys.executable, "-c",
+                            "import rotor_dynamics; print(rotor_dynamics.__file__)"],
+                           cwd=clone, capture_output=True, text=True,
+                           env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     assert Path(which.stdout.strip()).resolve().is_relative_to(clone.resolve()), which.stdout
     res = run_demo(clone)
     return clone, res
 
 
-KEYS = ["V", "Vg", "wind", "vz", "z/R", "Omega%", "coning", "a1", "b1", "flapback", "lag", "thrust", "T/W",
-        "torque", "power"]
+KEYS = ["V", "Vg", "wind", "vz", "z/R", "Omega%", "coning", "a1", "b1", "flapback", "lag",
+        "thrust", "T/W", "torque", "power"]
 KEYS_FREE = KEYS[:5] + ["Omega"] + KEYS[5:] + ["drive"]   # the engine failure's table
 
 
@@ -107,7 +116,8 @@ def test_demo_summary_is_physically_sensible(demo):
     clone, res = demo
     assert res.returncode == 0
     rows = parse_summary((clone / "demo_output" / "summary.txt").read_text())
-    assert {"hover", "accelerate", "cruise", "crosswind", "pull-up", "turn", "approach", "hover-IGE"} <= set(rows)
+    assert {"hover", "accelerate", "cruise", "crosswind", "pull-up", "turn", "approach",
+            "hover-IGE"} <= set(rows)
     weight_kn = 16_000 * 4.4482216 / 1e3
     for name, entries in rows.items():
         for r in entries:
@@ -117,7 +127,8 @@ def test_demo_summary_is_physically_sensible(demo):
     for name in ("hover", "hover-IGE"):
         r = rows[name][0]
         assert r["thrust"] == pytest.approx(weight_kn, rel=0.10)      # thrust ≈ weight in hover
-        assert r["T/W"] == pytest.approx(1.0, abs=0.03)               # exactly so without the blades' weight
+        # T/W: exactly so without the blades' weight
+        assert r["T/W"] == pytest.approx(1.0, abs=0.03)
         assert abs(r["flapback"]) < 0.3 and abs(r["a1"]) < 0.3 and abs(r["b1"]) < 0.3
     cruise = rows["cruise"][0]
     hover = rows["hover"][0]
@@ -133,7 +144,9 @@ def test_demo_summary_is_physically_sensible(demo):
 
 
 def test_crosswind_leg_rotor_sees_the_airspeed(demo):
-    """The crosswind leg: a steady 20 kt wind from the right (world frame, /wind), the aircraft
+    """Check that the rotor sees the airspeed in the crosswind leg, as in still air.
+
+    The crosswind leg: a steady 20 kt wind from the right (world frame, /wind), the aircraft
     crabbing into it on the cruise track at the cruise airspeed.
 
     Truth: the rotor sees the air-relative velocity, the same as in still air at that airspeed:
@@ -174,11 +187,14 @@ def test_crosswind_leg_rotor_sees_the_airspeed(demo):
     beta = np.stack([s.table[m, col[f"blade_{k}_flap"]] for k in range(1, 5)], axis=1)
     b1_no_wind = math.degrees(-2.0 * np.mean(beta * np.sin(psi)))
     crab = math.asin(20.0 / 60.0)
-    assert abs(b1_no_wind - cross["b1"]) == pytest.approx(cross["flapback"] * math.sin(crab), rel=0.25)
+    assert abs(b1_no_wind - cross["b1"]) == pytest.approx(cross["flapback"] * math.sin(crab),
+                                                          rel=0.25)
 
 
 def test_approach_hover_in_ground_effect_needs_less_power(demo):
-    """The final hover at hub height z/R = 0.70 against the first hover (z/R 7.5), both trimmed
+    """Check that the hover in ground effect at the end of the approach needs less power.
+
+    The final hover at hub height z/R = 0.70 against the first hover (z/R 7.5), both trimmed
     to carry the weight (T/W 1.00), ground effect on in the evaluation (ground_height 0).
 
     Truth (Cheeseman-Bennett at equal thrust): the induced velocity falls by (R/4z)^2, so the
@@ -187,8 +203,8 @@ def test_approach_hover_in_ground_effect_needs_less_power(demo):
     above T v_h (non-uniform inflow) and the profile power moves a little with the lower blade
     angles, so the measured drop must be 0.85-1.25 of the estimate (measured 1.05). The mean
     inflow ratio from the CSV falls by the factor 1 - (R/4z)^2 itself, to 1 % (the two trims'
-    thrusts agree to 0.5 %; measured 0.06 %). A ground effect applied at the c.g. height instead of the hub's (z/R 0.49) would
-    double the drop; none at all leaves the power equal.
+    thrusts agree to 0.5 %; measured 0.06 %). A ground effect applied at the c.g. height instead
+    of the hub's (z/R 0.49) would double the drop; none at all leaves the power equal.
     """
     clone, res = demo
     assert res.returncode == 0
@@ -215,7 +231,9 @@ def test_approach_hover_in_ground_effect_needs_less_power(demo):
 
 
 def test_engine_failure_and_autorotation(demo):
-    """The second flight: free rotor speed, drive torque = the cruise trim's torque until the
+    """Check the rotor's spin-down after the engine failure and the steady autorotation.
+
+    The second flight: free rotor speed, drive torque = the cruise trim's torque until the
     failure, 0 after; collective held for 1 s, then the quasi-steady trims into the steady
     autorotative descent (the descent at which the trimmed torque is zero).
 
@@ -246,7 +264,8 @@ def test_engine_failure_and_autorotation(demo):
     col, tab = read_csv(clone / "demo_output" / "uh60_autorotation_rotor.csv")
     t = tab[:, col["time"]] - tab[0, col["time"]]
     om = tab[:, col["rotor_speed"]]
-    Q0 = rows["start-up"][0]["drive"] * 1e3   # (the cruise row's mean holds the cut's first sample)
+    # start-up, not cruise: the cruise row's mean holds the cut's first sample
+    Q0 = rows["start-up"][0]["drive"] * 1e3
     r = np.array([0.381, 1.2, 1.4, 7.6, 7.8, 8.178])
     mu = np.array([39.11, 39.11, 10.891, 10.891, 22.714, 22.714])
     I_blade = 0.0
