@@ -57,7 +57,8 @@ def test_lift_and_tip_regions_are_integrated_exactly(n, B):
     (30, 0.99, 1.067, 1),   # 0.35 → 0, at least 1
     (2, 0.97, 1.067, 1),    # at least 1, at most n − 1
     (3, 0.5, 1.067, 2),     # 3 · 4.089 / 7.111 = 1.73 → 2 = n − 1
-    (4, 0.3, 1.067, 3),     # 4 · 5.72 / 7.111 = 3.22 → 3 = n − 1 (cap)
+    (4, 0.3, 1.067, 3),     # 4 · 5.72 / 7.111 = 3.22 → 3 = n − 1
+    (3, 0.2, 1.067, 2),     # 3 · 6.54 / 7.111 = 2.76 → 3, capped at n − 1 = 2
     (1, 0.97, 1.067, 0),    # one element: no tip region
     (20, 1.0, 1.067, 0),    # no tip loss
 ])
@@ -66,11 +67,14 @@ def test_tip_elements_are_shared_by_span(n, B, r0, k_tip):
 
     Truth (hand computed, in the comments): the tip region [B R, R] gets its share of the
     elements by span, round(n (R − B R) / (R − r0)), at least 1 and at most n − 1 when B < 1; none
-    when B = 1 or n = 1. The lifting region keeps the rest.
+    when B = 1 or n = 1 (a single element spans [r0, R] and lifts: tip loss needs two). The
+    lifting region keeps the rest.
     """
-    _, el = _layout(num_elements=n, tip_loss_factor=B, root_cutout=r0)
+    p, el = _layout(num_elements=n, tip_loss_factor=B, root_cutout=r0)
     assert int(np.count_nonzero(el.lifting == 0.0)) == k_tip
     assert el.r.size == n
+    if k_tip == 0:   # one region: lift and drag over the whole span [r0, R]
+        assert np.sum(el.width) == pytest.approx(p["radius"] - r0, rel=1e-12)
 
 
 def test_mass_outside_the_table_is_zero():
