@@ -33,6 +33,7 @@ an exact fraction) with `grid_index(t, rate)` the last k whose t_k <= t.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from fractions import Fraction
 from dataclasses import dataclass, field
@@ -40,7 +41,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .core import inflow, kernel
+from .core import inflow, kernel, live
 from .core.rotor import Rotor
 from .core.schema import BY_NAME, validate
 from .frames import FLU_TO_FRD, HubFrame, specific_force_at_cg, world_to_body_rows
@@ -58,16 +59,24 @@ WIND_PENDING_MAX = 100             # wind messages held until the odometry's fra
 RATE_SPACING_RATIO = 2.0           # control rate from 3 positions only if their 2 spacings agree this well
 
 
+@functools.lru_cache(maxsize=16)
+def _ratio(rate: float) -> tuple[int, int]:
+    """(numerator, denominator) of the rate as an exact fraction (Fraction() costs µs: the
+    node computes grid instants on every input message)."""
+    r = Fraction(rate)
+    return r.numerator, r.denominator
+
+
 def grid_time(k: int, rate: float) -> int:
     """Output instant k of the grid at `rate` Hz: floor(k·10⁹ / rate) ns, exact integer arithmetic."""
-    r = Fraction(rate)
-    return (int(k) * NS * r.denominator) // r.numerator
+    num, den = _ratio(rate)
+    return (int(k) * NS * den) // num
 
 
 def grid_index(t_ns: int, rate: float) -> int:
     """The largest k with grid_time(k, rate) <= t_ns."""
-    r = Fraction(rate)
-    k = (int(t_ns) * r.numerator) // (NS * r.denominator)
+    num, den = _ratio(rate)
+    k = (int(t_ns) * num) // (NS * den)
     while grid_time(k + 1, rate) <= t_ns:
         k += 1
     while grid_time(k, rate) > t_ns:
@@ -87,10 +96,16 @@ class Signal:
         self.capacity: int | None = maxlen   # samples held (None: unbounded, see Pipeline.hold_inputs)
         self.stamps: list[int] = []
         self.values: list[np.ndarray] = []
+        # The held samples as arrays for the compiled live step (`held`): buffers whose rows
+        # [_s, _e) equal the lists, kept in step by an in-order `add`; None = rebuild when asked.
+        self._bt: np.ndarray | None = None
+        self._bv: np.ndarray | None = None
+        self._s = self._e = 0
 
     def add(self, t_ns: int, value: np.ndarray) -> None:
         if self.stamps and t_ns <= self.stamps[-1]:
             # out of order or a repeated stamp: keep the buffer sorted, the newest value wins
+            self._bt = None
             i = int(np.searchsorted(self.stamps, t_ns))
             if i < len(self.stamps) and self.stamps[i] == t_ns:
                 self.values[i] = value
@@ -100,24 +115,57 @@ class Signal:
         else:
             self.stamps.append(t_ns)
             self.values.append(value)
+            bt = self._bt
+            if bt is not None:
+                s0, e, bv = self._s, self._e, self._bv
+                if e == bt.size and s0 > 0:   # full: move the held rows to the front
+                    bt[:e - s0], bv[:e - s0] = bt[s0:e].copy(), bv[s0:e].copy()
+                    self._s, e = 0, e - s0
+                if e == bt.size or len(value) != bv.shape[1]:
+                    self._bt = None
+                else:
+                    bt[e] = t_ns
+                    bv[e] = value
+                    self._e = e + 1
         if self.capacity is not None and len(self.stamps) > self.capacity:
             del self.stamps[0], self.values[0]
+            self._s += 1
 
     def extend(self, stamps: Sequence[int], values: np.ndarray) -> None:
         """Append samples with strictly increasing stamps, all later than the held ones (the
         same as `add` one by one, which the caller guarantees), without the capacity trim."""
         self.stamps.extend(int(t) for t in stamps)
         self.values.extend(np.asarray(values, float))
+        self._bt = None
 
     def trim(self, limit_ns: int) -> None:
         """Drop samples no output after limit_ns can see: keep `maxlen` at or before it."""
         n = int(np.searchsorted(self.stamps, limit_ns, side="right"))
         if n > self.maxlen:
             del self.stamps[:n - self.maxlen], self.values[:n - self.maxlen]
+            self._bt = None
 
     def clear(self) -> None:
         self.stamps.clear()
         self.values.clear()
+        self._bt = None
+
+    def held(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps int64 (S,), values (S, d)) of the held samples, as views of buffers that an
+        in-order `add` extends in place (the live path's cheap `arrays`; do not write to them).
+        Rebuilt from the lists after anything else changed them."""
+        bt, s, e = self._bt, self._s, self._e
+        if bt is None or e - s != len(self.stamps) or (e > s and bt[e - 1] != self.stamps[-1]):
+            S = len(self.stamps)
+            d = len(self.values[0]) if S else 1
+            bt = np.empty(max(2 * S, 2 * (self.capacity or 0), 16), np.int64)
+            bv = np.empty((bt.size, d))
+            if S:
+                bt[:S] = self.stamps
+                bv[:S] = self.values
+            self._bt, self._bv, self._s, self._e = bt, bv, 0, S
+            s, e = 0, S
+        return bt[s:e], self._bv[s:e]
 
     def latest_stamp(self, limit_ns: int) -> int | None:
         i = int(np.searchsorted(self.stamps, limit_ns, side="right"))
@@ -186,6 +234,8 @@ class Output:
     inflow: np.ndarray         # λ0, λs, λc
     coning: float
     health: dict[str, Any] = field(default_factory=dict)
+    # `Pipeline.advance_live`: the flat output (`core.live.P_*`) of which the arrays above are views
+    packed: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass
@@ -1027,6 +1077,85 @@ class Pipeline:
         self.y = Y[-1].copy()
         self.t_ns = ts[-1]
         return OutputBlock.from_arrays(self, t_end, Y, OUT, PITCH, U[offs[1:] - 1])
+
+    # -- the live step (the node) ------------------------------------------------------------
+    def _live_signals(self) -> tuple[Signal, ...]:
+        """The input signals in the order `core.live.S_*`."""
+        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed,
+                self.control_rates, self.wind, self.drive_torque, self.odom_position)
+
+    def _live_config(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """(acfg, maxlen, hold, joint names) of `core.live.step` for the current parameters,
+        rebuilt when the parameters, the frame or the rotor object change."""
+        key = (self.params, self.frame, self.rotor)
+        cached = getattr(self, "_live_cache", None)
+        if cached is not None and all(a is b for a, b in zip(key, cached[0])):
+            return cached[1]
+        p, F = self.params, self.frame
+        a = np.zeros(live.NA)
+        a[live.A_G] = p["gravity"]
+        a[live.A_IMU:live.A_IMU + 3] = self.imu_position
+        a[live.A_IMU_GRAVITY] = 1.0 if p["imu_includes_gravity"] else 0.0
+        a[live.A_LAT] = -1.0 if F.clockwise else 1.0
+        a[live.A_OMEGA] = p["rotor_speed"]
+        a[live.A_WIND:live.A_WIND + 3] = p["wind_velocity"]
+        a[live.A_GE] = 1.0 if p["ground_effect_model"] == "cheeseman_bennett" else 0.0
+        a[live.A_HUB:live.A_HUB + 3] = p["hub_position"]
+        a[live.A_GROUND], a[live.A_RADIUS], a[live.A_GMIN] = p["ground_height"], p["radius"], inflow.GROUND_MIN_HEIGHT
+        a[live.A_STEP], a[live.A_FREE] = p["azimuth_step"], 1.0 if self.rotor.free else 0.0
+        a[live.A_MAX_ANGLE], a[live.A_MAX_RATE] = MAX_ANGLE, MAX_RATE
+        polar = F.M @ F.T                                   # HubFrame.polar_rows
+        a[live.A_POLAR:live.A_POLAR + 9] = polar.ravel()
+        a[live.A_AXIAL:live.A_AXIAL + 9] = (-polar if F.clockwise else F.T).ravel()   # axial_rows
+        a[live.A_FOUT:live.A_FOUT + 9] = (FLU_TO_FRD @ F.M).ravel()   # OutputBlock.from_arrays
+        a[live.A_MOUT:live.A_MOUT + 9] = (FLU_TO_FRD @ (-F.M if F.clockwise else np.eye(3))).ravel()
+        sigs = self._live_signals()
+        config = (a, np.array([sg.maxlen for sg in sigs], np.int64), np.array([float(sg.hold_ns) for sg in sigs]),
+                  _joint_names(self.rotor.N))
+        self._live_cache = (key, config)
+        return config
+
+    def _unpack(self, t_ns: int, P: np.ndarray, names: list[str]) -> Output:
+        """The `Output` whose arrays are views of the packed vector P (`core.live.P_*`)."""
+        j = len(names)
+        return Output(stamp_ns=t_ns, force=P[live.P_FORCE:live.P_FORCE + 3], moment=P[live.P_MOMENT:live.P_MOMENT + 3],
+                      names=list(names), positions=P[live.P_JOINTS:live.P_JOINTS + j],
+                      velocities=P[live.P_JOINTS + j:live.P_JOINTS + 2 * j], thrust=float(P[live.P_THRUST]),
+                      torque=float(P[live.P_TORQUE]), power=float(P[live.P_POWER]),
+                      inflow=P[live.P_INFLOW:live.P_INFLOW + 3], coning=float(P[live.P_CONING]), packed=P)
+
+    def advance_live(self, t_ns: int) -> Output:
+        """`advance(t_ns)` with the input rows, the integration and the output in one compiled
+        call (`core.live.step`): the node's path, the same numbers (test_live_step.py). The
+        returned `Output` carries `packed`. Falls back on `advance` (and packs its output) for
+        its special cases: the first instant, a rewind or a gap, the equilibrium start, no
+        compiled kernel, a state reset."""
+        t_ns = int(t_ns)
+        t0 = self.t_ns
+        rotor = self.rotor
+        acfg, maxlen, hold, names = self._live_config()
+        if (not rotor.use_kernel or self._settle or t0 is None or t_ns < t0 - MAX_REWIND_NS
+                or t_ns - t0 > MAX_CATCHUP_NS):
+            return self._packed(self.advance(t_ns), names)
+        ST, VA = zip(*[sg.held() for sg in self._live_signals()])
+        y, code, n, u_row, P = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
+                                         np.ascontiguousarray(self._y, float), t0, t_ns, ST, VA, maxlen, hold,
+                                         self._control_has_rate, acfg)
+        self.health.steps += n
+        self.t_ns = t_ns
+        if code:
+            self.y = self._checked(y, u_row)   # the reset and its report, as advance
+            return self._packed(self._output(t_ns, u_row), names)
+        self.y = y
+        return self._unpack(t_ns, P, names)
+
+    def _packed(self, out: Output, names: list[str]) -> Output:
+        """`out` re-laid on a packed vector (`core.live.P_*`), for `advance_live`'s fallbacks."""
+        finite = (np.isfinite(out.force).all() and np.isfinite(out.moment).all()
+                  and np.isfinite(out.positions).all() and np.isfinite(out.velocities).all())
+        P = np.concatenate([out.force, out.moment, [out.thrust, out.torque, out.power], out.inflow,
+                            [out.coning, 1.0 if finite else 0.0], out.positions, out.velocities])
+        return self._unpack(out.stamp_ns, P, names)
 
     def _checked(self, y: np.ndarray, u_row: np.ndarray) -> np.ndarray:
         """y, or the equilibrium at u_row if y is not finite or not physical (an ERROR)."""
