@@ -56,6 +56,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
+from .core.live import P_FINITE, P_FORCE, P_JOINTS, P_MOMENT
 from .pipeline import MAX_STAMP_JUMP_NS, NS, Pipeline, StampScreen, grid_index, grid_time
 from .urdf import build_urdf
 
@@ -214,7 +215,11 @@ class RotorDynamicsNode(Node):
         self._description = None
         self._publish_description()
         self._wrench_msg = WrenchStamped()
+        self._wrench_force = self._wrench_msg.wrench.force
+        self._wrench_torque = self._wrench_msg.wrench.torque
+        self._wrench_frame: str | None = None   # header.frame_id last set on _wrench_msg
         self._states_msg = JointState()
+        self._states_names: list[str] | None = None   # name last set on _states_msg
 
         self._rate = self.pipeline.params["publish_rate"]
         self.timer = self.create_timer(1.0 / self._rate, self._on_timer)
@@ -231,8 +236,8 @@ class RotorDynamicsNode(Node):
         """Run two steps on a scratch pipeline, so that compiling the kernel (seconds on a fresh
         install, then cached) happens before the timer starts rather than at the first output."""
         scratch = Pipeline(values)
-        scratch.advance(0)
-        scratch.advance(NS // 100)
+        scratch.advance_live(0)
+        scratch.advance_live(NS // 100)   # the compiled live step (core.live)
 
     # -- parameters ------------------------------------------------------------------------
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -497,7 +502,7 @@ class RotorDynamicsNode(Node):
             t_k = grid_time(k, rate)
             t_prev = self.pipeline.t_ns
             t0 = time.perf_counter()
-            out = self.pipeline.advance(t_k)
+            out = self.pipeline.advance_live(t_k)   # one compiled call (core.live)
             self._compute += time.perf_counter() - t0
             if t_prev is not None and t_k > t_prev:
                 self._sim_advanced += (t_k - t_prev) / NS
@@ -514,8 +519,8 @@ class RotorDynamicsNode(Node):
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
             self.get_logger().error(f"integration: {self._last_error}")
-        if not (np.isfinite(out.force).all() and np.isfinite(out.moment).all()
-                and np.isfinite(out.positions).all() and np.isfinite(out.velocities).all()):
+        P = out.packed   # Pipeline.advance_live: force, moment, positions, velocities in one vector
+        if not P[P_FINITE]:
             self._last_error = "non-finite output not published"
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
@@ -523,20 +528,30 @@ class RotorDynamicsNode(Node):
                                     throttle_duration_sec=WARN_THROTTLE)
             return
         # hub_wrench first (the latency-critical output), blade_states after; both messages are
-        # reused (publish serializes them at once), which saves building them every time.
+        # reused (publish serializes them at once), and fields that rarely change (frame id,
+        # joint names) are set only when they do: every rclpy field assignment is type-checked.
         w = self._wrench_msg
-        ns_to_stamp(out.stamp_ns, w.header.stamp)
-        w.header.frame_id = self.pipeline.params["hub_frame_id"]
-        f, m = out.force.tolist(), out.moment.tolist()
-        force, torque = w.wrench.force, w.wrench.torque
-        force.x, force.y, force.z = f
-        torque.x, torque.y, torque.z = m
+        sec, nanosec = divmod(out.stamp_ns, NS)
+        stamp = w.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        frame_id = self.pipeline.params["hub_frame_id"]
+        if frame_id != self._wrench_frame:
+            w.header.frame_id = self._wrench_frame = frame_id
+        fx, fy, fz, mx, my, mz = P[P_FORCE:P_MOMENT + 3].tolist()
+        force, torque = self._wrench_force, self._wrench_torque
+        force.x, force.y, force.z = fx, fy, fz
+        torque.x, torque.y, torque.z = mx, my, mz
         self.wrench_pub.publish(w)
         js = self._states_msg
-        ns_to_stamp(out.stamp_ns, js.header.stamp)
-        js.name = list(out.names)
-        js.position = array.array("d", np.asarray(out.positions, float).tobytes())   # the same doubles
-        js.velocity = array.array("d", np.asarray(out.velocities, float).tobytes())
+        stamp = js.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        if out.names != self._states_names:
+            self._states_names = list(out.names)
+            js.name = list(out.names)
+        j = len(out.names)
+        # the same doubles, as array.array (the type rclpy takes without a per-element check)
+        js.position = array.array("d", P[P_JOINTS:P_JOINTS + j].tobytes())
+        js.velocity = array.array("d", P[P_JOINTS + j:P_JOINTS + 2 * j].tobytes())
         self.states_pub.publish(js)
         self.published += 1
         self._last_output = out
