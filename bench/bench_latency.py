@@ -3,6 +3,7 @@
 
     .venv/bin/python bench/bench_latency.py [--rate 200] [--controls-rate HZ] [--duration 10]
                                             [--params-file config/uh60.yaml] [--set publish_rate=50 ...]
+                                            [--floor | --compare ROUNDS]
 
 Starts the node as a separate process exactly as a user would (the venv's `rotor_dynamics_node`
 with `--ros-args --params-file ...`), publishes `odom` and `imu` at --rate Hz (sensor-data QoS)
@@ -23,7 +24,10 @@ Definitions (all times in the test process, system clock):
   the wait for the next grid instant k/publish_rate and for the slowest topic to pass it.
 - **output delay** of output k: r_k - s_k, the time from the output instant to its arrival.
 
---floor measures bench/latency_floor_node.py instead: the same topics, QoS, completion rule and
+--compare ROUNDS measures the node and the floor node (below) alternately in one run, ROUNDS
+measurements of --duration s each, and prints what the node adds to the floor (p50 and p99
+differences and ratios): the figure to judge the node by on a shared machine, where the absolute
+latency moves with the load from run to run. --floor measures bench/latency_floor_node.py instead: the same topics, QoS, completion rule and
 executor with no physics, i.e. the latency Python rclpy and DDS alone give on this machine.
 ROTOR_DYNAMICS_NODE=/path/to/executable benchmarks another build of the node (e.g. the one in a
 colcon install/ tree). The first --warmup seconds are discarded. Prints count, p50, p99 and max of both, the achieved
@@ -57,10 +61,68 @@ def main(argv=None) -> int:
     ap.add_argument("--dump", metavar="FILE.npy", help="save (stamp ns, completing publish s, arrival s) per output")
     ap.add_argument("--floor", action="store_true",
                     help="measure bench/latency_floor_node.py (same trigger rule, no physics) instead of the node")
+    ap.add_argument("--compare", type=int, default=0, metavar="ROUNDS",
+                    help="measure the node and the floor node side by side, alternating, ROUNDS times each "
+                         "(--duration s per measurement), and print what the node adds to the floor")
     args = ap.parse_args(argv)
 
     os.environ.setdefault("ROS_DOMAIN_ID", "65")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.compare > 0:
+        return compare(args)
+    m = measure(args, args.floor)
+    if m is None:
+        return 1
+    report(args, m)
+    return 0
+
+
+def stats(x) -> str:
+    return f"n={len(x)}  p50={np.percentile(x, 50):7.2f} ms  p99={np.percentile(x, 99):7.2f} ms  max={np.max(x):7.2f} ms"
+
+
+def report(args, m: dict) -> None:
+    """The figures of one measurement."""
+    print(f"input {args.rate:g} Hz odom+imu, {m['ctl_rate']:g} Hz controls for {m['span']:.1f} s; node: {m['cmd']}")
+    print(f"input-to-output latency: {stats(m['comp'])}   (completing input published -> output arrived)")
+    print(f"sample age at output   : {stats(m['lat'])}   (any sample published -> first output covering it)")
+    print(f"output delay           : {stats(m['delay'])}")
+    print(f"output rate            : {m['rate']:.1f} Hz")
+    print(f"real-time factor       : {m['rtf']}")
+
+
+def compare(args) -> int:
+    """Node and floor node alternately (node first in odd rounds, floor first in even ones, so a
+    load that drifts during the run weighs on both alike); the input-to-output latencies of each
+    pooled over its rounds, and the node's excess over the floor: p50 and p99 differences and
+    ratios of the pooled figures, and the median over rounds of the per-round differences."""
+    pooled: dict[bool, list] = {False: [], True: []}
+    per_round: dict[bool, list] = {False: [], True: []}
+    for r in range(args.compare):
+        for floor in ((False, True) if r % 2 == 0 else (True, False)):
+            m = measure(args, floor)
+            if m is None:
+                return 1
+            name = "floor" if floor else "node "
+            print(f"round {r + 1} {name}: input-to-output {stats(m['comp'])}   output {m['rate']:.1f} Hz, "
+                  f"load {os.getloadavg()[0]:.2f}", flush=True)
+            pooled[floor].append(m["comp"])
+            per_round[floor].append((np.percentile(m["comp"], 50), np.percentile(m["comp"], 99)))
+    node, floor = np.concatenate(pooled[False]), np.concatenate(pooled[True])
+    print(f"node  (pooled): {stats(node)}")
+    print(f"floor (pooled): {stats(floor)}")
+    n50, n99, f50, f99 = (np.percentile(node, 50), np.percentile(node, 99), np.percentile(floor, 50),
+                          np.percentile(floor, 99))
+    d = np.array(per_round[False]) - np.array(per_round[True])
+    print(f"node - floor  : p50 {n50 - f50:+.2f} ms (x{n50 / f50:.2f}), p99 {n99 - f99:+.2f} ms (x{n99 / f99:.2f}); "
+          f"median of the {args.compare} per-round differences: p50 {np.median(d[:, 0]):+.2f} ms, "
+          f"p99 {np.median(d[:, 1]):+.2f} ms")
+    return 0
+
+
+def measure(args, floor: bool) -> dict | None:
+    """Start the node (or the floor node), feed it for --warmup + --duration s, stop it; the
+    latencies (ms) and rates of the measured span, or None if it never published."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
@@ -69,7 +131,7 @@ def main(argv=None) -> int:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState
 
-    if args.floor:   # the same trigger rule without the physics: what rclpy and DDS cost here
+    if floor:   # the same trigger rule without the physics: what rclpy and DDS cost here
         cmd = [sys.executable, str(Path(__file__).with_name("latency_floor_node.py"))]
     else:
         cmd = [str(Path(os.environ.get("ROTOR_DYNAMICS_NODE", Path(sys.executable).parent / "rotor_dynamics_node")))]
@@ -138,11 +200,11 @@ def main(argv=None) -> int:
         deadline = time.monotonic() + 120.0
         while not outputs and time.monotonic() < deadline and proc.poll() is None:
             ex.spin_once(timeout_sec=0.05)
-        if outputs:   # start-up as `ros2 run` sees it: process start to the first hub_wrench received
+        if outputs and not args.compare:   # start-up as `ros2 run` sees it: launch to the first hub_wrench
             print(f"start-up               : first output {time.monotonic() - launched:.2f} s after launch")
         if not outputs:
             print("no output from the node:", proc.poll(), file=sys.stderr)
-            return 1
+            return None
         end_warm = time.monotonic() + args.warmup
         while time.monotonic() < end_warm:
             ex.spin_once(timeout_sec=0.01)
@@ -197,16 +259,8 @@ def main(argv=None) -> int:
     delay = (o_arr - o_stamp / 1e9) * 1e3
     n_out = int(np.sum(o_stamp / 1e9 <= o_stamp[0] / 1e9 + span)) if len(out) else 0
 
-    def stats(x):
-        return f"n={len(x)}  p50={np.percentile(x, 50):7.2f} ms  p99={np.percentile(x, 99):7.2f} ms  max={np.max(x):7.2f} ms"
-
-    print(f"input {args.rate:g} Hz odom+imu, {ctl_rate:g} Hz controls for {span:.1f} s; node: {' '.join(cmd[1:])}")
-    print(f"input-to-output latency: {stats(comp)}   (completing input published -> output arrived)")
-    print(f"sample age at output   : {stats(lat)}   (any sample published -> first output covering it)")
-    print(f"output delay           : {stats(delay)}")
-    print(f"output rate            : {n_out / span:.1f} Hz")
-    print(f"real-time factor       : {rtf[-1] if rtf else 'n/a'}")
-    return 0
+    return {"cmd": " ".join(cmd[1:]), "ctl_rate": ctl_rate, "span": span, "comp": comp, "lat": lat, "delay": delay,
+            "rate": n_out / span, "rtf": rtf[-1] if rtf else "n/a"}
 
 
 if __name__ == "__main__":
