@@ -361,6 +361,28 @@ def position_rates(stamps: np.ndarray, positions: np.ndarray) -> np.ndarray:
     return r
 
 
+def _position_rate(stamps: Sequence[int], positions: Sequence[np.ndarray]) -> list[float]:
+    """`position_rates(stamps, positions)[-1]` for at most 3 samples (the controls message being
+    added and its held predecessors; the first 3 components of each row), in Python floats:
+    the same IEEE operations in the same order, so the same numbers (test_live_step.py), at a
+    fraction of numpy's cost for 3 rows on the node's per-message path."""
+    M = len(stamps)
+    if M < 2:
+        return [0.0, 0.0, 0.0]
+    xb, xc = positions[-2].tolist(), positions[-1].tolist()
+    hb = float(stamps[-1] - stamps[-2]) / NS
+    sb = [(xc[i] - xb[i]) / hb for i in range(3)]
+    if M < 3:
+        return sb
+    xa = positions[-3].tolist()
+    ha = float(stamps[-2] - stamps[-3]) / NS
+    ratio = hb / ha
+    if not (1.0 / RATE_SPACING_RATIO <= ratio <= RATE_SPACING_RATIO):
+        return sb
+    w = hb / (ha + hb)
+    return [sb[i] + (sb[i] - (xb[i] - xa[i]) / ha) * w for i in range(3)]
+
+
 def admissible(kind: str, *fields: np.ndarray) -> np.ndarray:
     """Which rows of an odom / imu / accel batch the pipeline accepts (fields as `add_many`'s,
     one row per sample): every number finite and, for odometry, a quaternion that can be
@@ -677,8 +699,7 @@ class Pipeline:
         st = self.controls.stamps
         j = bisect.bisect_left(st, t_ns)
         lo = max(0, j - 2)
-        derived = position_rates(np.array(st[lo:j] + [t_ns], np.int64),
-                                 np.array([v[:3] for v in self.controls.values[lo:j]] + [state[:3]]))[-1]
+        derived = _position_rate(st[lo:j] + [t_ns], self.controls.values[lo:j] + [state])
         rv = self.control_rates.values
         rate = rv[j - 1].copy() if j and len(rv) >= j else np.zeros(3)
         for _, i in controls:

@@ -284,3 +284,20 @@ def test_signal_held_matches_lists():
             assert np.array_equal(hs, st) and np.array_equal(hv, va), step
         else:
             assert hs.size == 0
+
+
+def test_scalar_position_rate_equals_position_rates():
+    """Truth: `pipeline.position_rates` (the numpy rule the offline evaluator applies to whole
+    runs). Its Python-float twin for the node's per-message path must give the identical
+    numbers (==: the same IEEE operations in the same order) for 1, 2 and 3 samples, evenly and
+    unevenly spaced (ratio beyond RATE_SPACING_RATIO: the last interval's slope), so live and
+    offline control rates cannot drift apart."""
+    from rotor_dynamics.pipeline import _position_rate, position_rates
+    rng = np.random.default_rng(23)
+    for trial in range(300):
+        M = int(rng.integers(1, 4))
+        gaps = rng.choice([5_000_000, 5_000_123, 2_400_000, 11_000_000, 20_000_000], M - 1) if M > 1 else []
+        stamps = [T0] + [T0 + int(g) for g in np.cumsum(gaps)]
+        rows = [rng.standard_normal(6) for _ in range(M)]
+        want = position_rates(np.array(stamps, np.int64), np.array([r[:3] for r in rows]))[-1]
+        assert _position_rate(stamps, rows) == want.tolist(), (stamps, trial)
