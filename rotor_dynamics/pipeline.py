@@ -101,11 +101,16 @@ class Signal:
         self._bt: np.ndarray | None = None
         self._bv: np.ndarray | None = None
         self._s = self._e = 0
+        # the earliest stamp appended since `changed_from` was last reset to inf, -inf after any
+        # other change (Pipeline.prepare_live: which integrated-ahead input rows still hold)
+        self.changed_from = math.inf
+        self.appended = 0   # samples appended since then
 
     def add(self, t_ns: int, value: np.ndarray) -> None:
         if self.stamps and t_ns <= self.stamps[-1]:
             # out of order or a repeated stamp: keep the buffer sorted, the newest value wins
             self._bt = None
+            self.changed_from = -math.inf
             i = int(np.searchsorted(self.stamps, t_ns))
             if i < len(self.stamps) and self.stamps[i] == t_ns:
                 self.values[i] = value
@@ -115,6 +120,9 @@ class Signal:
         else:
             self.stamps.append(t_ns)
             self.values.append(value)
+            if t_ns < self.changed_from:
+                self.changed_from = t_ns
+            self.appended += 1
             bt = self._bt
             if bt is not None:
                 s0, e, bv = self._s, self._e, self._bv
@@ -137,6 +145,7 @@ class Signal:
         self.stamps.extend(int(t) for t in stamps)
         self.values.extend(np.asarray(values, float))
         self._bt = None
+        self.changed_from = -math.inf
 
     def trim(self, limit_ns: int) -> None:
         """Drop samples no output after limit_ns can see: keep `maxlen` at or before it."""
@@ -144,11 +153,13 @@ class Signal:
         if n > self.maxlen:
             del self.stamps[:n - self.maxlen], self.values[:n - self.maxlen]
             self._bt = None
+            self.changed_from = -math.inf
 
     def clear(self) -> None:
         self.stamps.clear()
         self.values.clear()
         self._bt = None
+        self.changed_from = -math.inf
 
     def held(self) -> tuple[np.ndarray, np.ndarray]:
         """(stamps int64 (S,), values (S, d)) of the held samples, as views of buffers that an
@@ -508,6 +519,7 @@ class Pipeline:
         self._control_has_rate = np.zeros(3, bool)
         self._build(self.params, restart=True)
         self.t_ns: int | None = None
+        self._ahead: tuple | None = None   # steps integrated ahead of the next instant (prepare_live)
 
     # -- parameters ---------------------------------------------------------------------
     def _build(self, p: dict, restart: bool) -> None:
@@ -1145,6 +1157,68 @@ class Pipeline:
                       torque=float(P[live.P_TORQUE]), power=float(P[live.P_POWER]),
                       inflow=P[live.P_INFLOW:live.P_INFLOW + 3], coning=float(P[live.P_CONING]), packed=P)
 
+    def prepare_live(self, t_ns: int) -> None:
+        """Integrate toward the coming output instant t_ns as far as the held inputs already fix
+        the input rows (the node calls this after each input message that does not complete the
+        instant), so that `advance_live(t_ns)` has only the last steps left when the completing
+        message comes: the same steps and the same numbers, less work after that message.
+
+        Input rows at times before H, the earliest of the newest samples (stamped <= t_ns) of the
+        signals that have one at or after the last output, interpolate between samples that are
+        all held; they stay valid while every signal receives only samples stamped after H, and
+        only signals whose newest sample was at or after H receive any (`_ahead_valid`). Anything
+        else (a late or first sample, a rewind, new parameters, a changed state, other has-rate
+        flags) discards the work, and `advance_live` does every step as without it."""
+        t0, rotor = self.t_ns, self.rotor
+        if not rotor.use_kernel or self._settle or t0 is None or not 0 < t_ns - t0 <= MAX_CATCHUP_NS:
+            return
+        sigs = self._live_signals()
+        horizon = None
+        for sg in sigs:
+            st = sg.stamps
+            if st:
+                t_new = st[-1] if st[-1] <= t_ns else st[bisect.bisect_right(st, t_ns) - 1] if st[0] <= t_ns else -1
+                if t_new >= t0 and (horizon is None or t_new < horizon):
+                    horizon = t_new
+        a = self._ahead
+        if horizon is None or (a is not None and a[0] == t_ns and horizon <= a[4]):
+            return   # nothing new is fixed (the common case within one burst of messages)
+        newest, room = [], []
+        for sg in sigs:
+            st = sg.stamps
+            c = bisect.bisect_right(st, t_ns)
+            newest.append(st[c - 1] if c else -1)
+            # samples the interpolation window (maxlen) can still take before its lower bound
+            # could reach the sample at or before t0, which would change rows of this interval
+            room.append(sg.maxlen - (c - max(bisect.bisect_right(st, t0) - 1, 0)))
+        if a is not None and a[0] == t_ns and self._ahead_valid(a):
+            y, m0 = a[2], a[3]
+        else:
+            y, m0 = np.ascontiguousarray(self._y, float), 0
+        acfg, maxlen, hold, _ = self._live_config()
+        ST, VA = zip(*[sg.held() for sg in sigs])
+        y, _, n, m1, _, _ = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, t0, t_ns, ST, VA,
+                                      maxlen, hold, self._control_has_rate, acfg, m0, horizon)
+        for sg in sigs:
+            sg.changed_from, sg.appended = math.inf, 0
+        # (instant, state it started from, state after m1 steps, m1, horizon, newest per signal,
+        #  room per signal, has-rate flags, configuration key)
+        self._ahead = (t_ns, self._y, y, m1, horizon, newest, room, self._control_has_rate.copy(),
+                       self._live_cache[0]) if m1 > 0 else None
+
+    def _ahead_valid(self, a: tuple) -> bool:
+        """Whether the integrated-ahead steps `a` (see `prepare_live`) still hold."""
+        _, y_from, _, _, horizon, newest, room, flags, key = a
+        if (y_from is not self._y or self.t_ns is None or self._settle
+                or not np.array_equal(flags, self._control_has_rate)
+                or not all(x is y for x, y in zip(key, (self.params, self.frame, self.rotor)))):
+            return False
+        for sg, t_new, free in zip(self._live_signals(), newest, room):
+            changed = sg.changed_from
+            if changed != math.inf and (changed <= horizon or t_new < horizon or sg.appended > free):
+                return False
+        return True
+
     def advance_live(self, t_ns: int) -> Output:
         """`advance(t_ns)` with the input rows, the integration and the output in one compiled
         call (`core.live.step`): the node's path, the same numbers (test_live_step.py). The
@@ -1157,11 +1231,16 @@ class Pipeline:
         acfg, maxlen, hold, names = self._live_config()
         if (not rotor.use_kernel or self._settle or t0 is None or t_ns < t0 - MAX_REWIND_NS
                 or t_ns - t0 > MAX_CATCHUP_NS):
+            self._ahead = None
             return self._packed(self.advance(t_ns), names)
+        a, self._ahead = self._ahead, None
+        if a is not None and a[0] == t_ns and self._ahead_valid(a):
+            y, m0 = a[2], a[3]   # the steps prepare_live did
+        else:
+            y, m0 = np.ascontiguousarray(self._y, float), 0
         ST, VA = zip(*[sg.held() for sg in self._live_signals()])
-        y, code, n, u_row, P = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
-                                         np.ascontiguousarray(self._y, float), t0, t_ns, ST, VA, maxlen, hold,
-                                         self._control_has_rate, acfg)
+        y, code, n, _, u_row, P = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, t0, t_ns, ST,
+                                            VA, maxlen, hold, self._control_has_rate, acfg, m0, -1)
         self.health.steps += n
         self.t_ns = t_ns
         if code:

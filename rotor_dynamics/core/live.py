@@ -199,15 +199,21 @@ def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
 
 
 @_njit
-def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen, hold, has_rate, acfg):
-    """`Pipeline.advance` from t0 to t1 (integer ns, t1 >= t0, inside MAX_CATCHUP) in one call.
+def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen, hold, has_rate, acfg, m0,
+         horizon):
+    """`Pipeline.advance` from t0 to t1 (integer ns, t1 >= t0, inside MAX_CATCHUP) in one call,
+    or the part of it that the inputs already fix.
 
     n = ceil((t1 − t0) / dt_max) RK4 steps over input rows at the half steps (`input_rows`), Ω
-    for the step size from the controls at t0 (the nominal one with the free rotor speed); the
-    state check of `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate: the caller resets,
-    since the reset state needs `Rotor.equilibrium_state`); the loads at t1 packed (`P_*`, as
-    `OutputBlock.from_arrays`). Returns (y at t1, code, n, input row at t1, packed); with a
-    code != 0 the packed output is that of the unchecked state (the caller replaces it).
+    for the step size from the controls at t0 (the nominal one with the free rotor speed). y is
+    the state after the first m0 of those steps (m0 = 0: the state at t0). With horizon < 0: the
+    remaining steps, the state check of `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate:
+    the caller resets, since the reset state needs `Rotor.equilibrium_state`) and the loads at
+    t1 packed (`P_*`, as `OutputBlock.from_arrays`); with a code != 0 the packed output is that
+    of the unchecked state (the caller replaces it). With horizon >= 0 (ns): only the steps
+    whose input rows all lie before it (never the last step), no check, no output.
+    Returns (y, code, n, steps done so far, input row at t1, packed); the last two are empty
+    for a partial call. The steps are those of the whole call, so the parts give its numbers.
     """
     N = icfg[1]
     m = y.size
@@ -223,12 +229,24 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
         span = (t1 - t0) / 1e9
         n = max(1, math.ceil(span / ts - 1e-9))
         dt = span / n
-        times = float(t0) + np.arange(2 * n + 1) * (0.5 * dt * 1e9)
-        times[-1] = float(t1)
-        U = np.empty((2 * n + 1, K.NU))
+        half = 0.5 * dt * 1e9
+        m1 = n
+        if horizon >= 0:   # steps whose rows (up to row 2 (s + 1)) are all before the horizon
+            m1 = m0
+            while m1 < n - 1 and float(t0) + (2 * m1 + 2) * half < float(horizon):
+                m1 += 1
+            if m1 == m0:
+                return y, 0, n, m0, np.empty(0), np.empty(0)
+        # rows 2 m0 .. 2 m1 of the whole call's 2n + 1 (the same times: t0 + j·dt/2, the last t1)
+        times = float(t0) + np.arange(2 * m0, 2 * m1 + 1) * half
+        if m1 == n:
+            times[-1] = float(t1)
+        U = np.empty((times.size, K.NU))
         input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, t1, U)
-        y = K.integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U)
-        u1 = U[2 * n].copy()
+        y = K.integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, m1 - m0, U)
+        if horizon >= 0:
+            return y, 0, n, m1, np.empty(0), np.empty(0)
+        u1 = U[times.size - 1].copy()
     else:
         n = 0
         U = np.empty((1, K.NU))
@@ -247,7 +265,7 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
         for i in range(2 * N, 4 * N):
             if abs(y[i]) > acfg[A_MAX_RATE]:
                 code = 3
-    return y, code, n, u1, pack(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u1, acfg)
+    return y, code, n, n, u1, pack(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u1, acfg)
 
 
 @_njit
