@@ -358,8 +358,12 @@ class RotorDynamicsNode(Node):
                         self.triggered += len(self.step_to(now, until_ns=target))
                         return
             # Feed the pipeline now (same messages, same order as a drain in step_to), so that the
-            # step of the completing message only adds that one.
+            # step of the completing message only adds that one, and integrate toward the next
+            # instant as far as these inputs fix it (Pipeline.prepare_live: the same numbers), so
+            # that step has only its last RK4 steps left.
             self._drain_inbox()
+            if self._t_last is not None and self._t_last == self.pipeline.t_ns:
+                self.pipeline.prepare_live(self._next_instant())
         finally:
             self._step_lock.release()
 

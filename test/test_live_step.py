@@ -301,3 +301,49 @@ def test_scalar_position_rate_equals_position_rates():
         rows = [rng.standard_normal(6) for _ in range(M)]
         want = position_rates(np.array(stamps, np.int64), np.array([r[:3] for r in rows]))[-1]
         assert _position_rate(stamps, rows) == want.tolist(), (stamps, trial)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_prepared_steps_give_the_same_numbers(name):
+    """Truth: `advance_live` without `prepare_live` (itself held to `advance` above). The node
+    integrates ahead after every input message that does not complete the next instant; the
+    output must be bit for bit the same (==: the same steps on the same rows, split in two
+    calls), also when the work must be discarded: a late sample stamped before the prepared
+    horizon, a first message on a topic not heard before, a change of the controls' has-rate
+    flags, a parameter change. Checks that the prepared work is used in the ordinary case, so
+    the test compares something."""
+    over, topics = CASES[name]
+    p = defaults()
+    p.update(over)
+    plain, ahead = Pipeline(p), Pipeline(p)
+    rng = np.random.default_rng(40 + list(CASES).index(name))
+    used = []
+    t, k = T0, 0
+    ahead.advance_live(T0), plain.advance_live(T0)
+    for k in range(1, 16):
+        t_out = T0 + k * NS // 50
+        while t <= t_out:
+            _feed((plain, ahead), rng, t, topics)
+            if t < t_out:
+                ahead.prepare_live(t_out)
+            if k == 5 and t > t_out - NS // 100:   # a late IMU sample, stamped well before now
+                for pl in (plain, ahead):
+                    pl.add("imu", t_out - 15 * NS // 1000, ((0.1, 0.0, 0.0), (0.0, 0.0, 9.0)))
+            if k == 8 and t > t_out - NS // 100:   # a first accel message (a topic not heard before)
+                for pl in (plain, ahead):
+                    pl.add("accel", t - NS // 1000, ((0.5, 0.0, 0.0), (0.0, 0.1, 0.0)))
+            if k == 11 and t > t_out - NS // 100:   # velocities stop: the has-rate flags change
+                for pl in (plain, ahead):
+                    pl.add("controls", t, (JOINTS[:3], [0.31, 0.01, 0.0], [], []))
+            t += NS // 200
+        if k == 13:
+            for pl in (plain, ahead):
+                pl.set_parameters({"lag_damper": 1500.0})
+        had = ahead._ahead is not None and ahead._ahead[0] == t_out and ahead._ahead_valid(ahead._ahead)
+        used.append(had)
+        a, b = plain.advance_live(t_out), ahead.advance_live(t_out)
+        assert np.array_equal(a.packed, b.packed), (name, k)
+        assert np.array_equal(plain.y, ahead.y) and plain.health.steps == ahead.health.steps
+    assert not used[4] and not used[12]   # the late IMU sample and the parameter change: redone
+    if "controls_nan" not in topics:       # (there a random velocity is NaN: the flags change often)
+        assert sum(used) >= 10, used       # otherwise the prepared work was used
