@@ -5,14 +5,18 @@ the offline evaluator:
 
 - Subscription callbacks convert a message to plain numbers (header stamp in integer ns) and
   queue it; when no step is running they also feed the queue into the pipeline (inputs only,
-  in arrival order, as a step would), so the step that completes an instant adds one message.
-  They never integrate and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s) from its
+  in arrival order, as a step would), so the step that completes an instant adds one message,
+  and integrate toward the next instant as far as the inputs held fix it
+  (`Pipeline.prepare_live`: the same steps and numbers), so that step has only its last RK4
+  steps left. They never publish and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s) from its
   topic's previous stamps and from the node's clock is refused before it is queued
   (`pipeline.StampScreen`: a sensor glitch such as sec = 2**31 - 1), counted on /diagnostics.
 - A timer at `publish_rate`, in ROS time (so `use_sim_time` with `/clock` works), drains the
   queue into the pipeline and then processes every output instant of the absolute grid
   t_k = k / publish_rate (integer ns, `pipeline.grid_time`) that is <= now and after the last
-  processed one: `pipeline.advance(t_k)`, then `hub_wrench` and `blade_states` stamped t_k. A
+  processed one: `pipeline.advance_live(t_k)` (input rows, RK4, state check and the packed output
+  in one compiled call, `core.live`; the numbers of `pipeline.advance`), then `hub_wrench` and
+  `blade_states` stamped t_k, filled from the packed vector into reused messages. A
   backlog of more than `MAX_PENDING` instants (a clock jump, or a machine too slow for real time)
   is skipped to the latest instant and counted. The offline evaluator uses the same grid, so a
   bag replayed with `/clock` gives the same numbers live and offline.
@@ -363,7 +367,9 @@ class RotorDynamicsNode(Node):
             # that step has only its last RK4 steps left.
             self._drain_inbox()
             if self._t_last is not None and self._t_last == self.pipeline.t_ns:
+                t0 = time.perf_counter()
                 self.pipeline.prepare_live(self._next_instant())
+                self._compute += time.perf_counter() - t0   # part of the step (real-time factor)
         finally:
             self._step_lock.release()
 
