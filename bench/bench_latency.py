@@ -82,7 +82,7 @@ def stats(x) -> str:
 
 
 def report(args, m: dict) -> None:
-    """The figures of one measurement."""
+    """Print the figures of one measurement."""
     print(f"input {args.rate:g} Hz odom+imu, {m['ctl_rate']:g} Hz controls for {m['span']:.1f} s; node: {m['cmd']}")
     print(f"input-to-output latency: {stats(m['comp'])}   (completing input published -> output arrived)")
     print(f"sample age at output   : {stats(m['lat'])}   (any sample published -> first output covering it)")
@@ -92,10 +92,13 @@ def report(args, m: dict) -> None:
 
 
 def compare(args) -> int:
-    """Node and floor node alternately (node first in odd rounds, floor first in even ones, so a
-    load that drifts during the run weighs on both alike); the input-to-output latencies of each
-    pooled over its rounds, and the node's excess over the floor: p50 and p99 differences and
-    ratios of the pooled figures, and the median over rounds of the per-round differences."""
+    """Measure node and floor node alternately and print what the node adds.
+
+    The node goes first in odd rounds, the floor in even ones, so a load that drifts during the
+    run weighs on both alike. Prints the input-to-output latencies of each pooled over its
+    rounds, and the node's excess over the floor: p50 and p99 differences and ratios of the
+    pooled figures, and the median over rounds of the per-round differences.
+    """
     pooled: dict[bool, list] = {False: [], True: []}
     per_round: dict[bool, list] = {False: [], True: []}
     for r in range(args.compare):
@@ -121,8 +124,10 @@ def compare(args) -> int:
 
 
 def measure(args, floor: bool) -> dict | None:
-    """Start the node (or the floor node), feed it for --warmup + --duration s, stop it; the
-    latencies (ms) and rates of the measured span, or None if it never published."""
+    """Start the node (or the floor node), feed it for --warmup + --duration s, stop it.
+
+    Returns the latencies (ms) and rates of the measured span, or None if it never published.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped

@@ -22,6 +22,8 @@ pytestmark = required_deps.skip_unless("numba kernel")   # only under ROTOR_DYNA
 
 T0 = 1_765_000_000 * NS        # a present-day epoch: float ns lose 256 ns here, as live
 JOINTS = ["collective", "lateral_cyclic", "longitudinal_cyclic", "rotor"]
+OUTPUTS = ("force", "moment", "positions", "velocities", "inflow", "thrust", "torque", "power",
+           "coning")
 
 # Every branch of the input assembly: IMU / accel / odometry for a - g, lever arm, gravity
 # convention, cw mirror, shaft tilts, wind in the world and the body, the wind parameter, the
@@ -32,32 +34,37 @@ CASES = {
          "hub_position": [0.4, 0.1, 1.7]},
         {"odom", "imu", "controls_vel", "wind_world"}),
     "cw_fpl_accel_body_wind_ground": (
-        {"rotation_direction": "cw", "hinge_sequence": "FPL", "hinge_separation": 0.3, "shaft_tilt_forward": 0.07,
-         "imu_includes_gravity": False, "ground_effect_model": "cheeseman_bennett", "ground_height": 1.0,
-         "inflow_model": "uniform"},
+        {"rotation_direction": "cw", "hinge_sequence": "FPL", "hinge_separation": 0.3,
+         "shaft_tilt_forward": 0.07, "imu_includes_gravity": False, "inflow_model": "uniform",
+         "ground_effect_model": "cheeseman_bennett", "ground_height": 1.0},
         {"odom", "imu", "accel", "controls_pos", "wind_body"}),
     "free_speed_odometry_only_wind_parameter": (
-        {"rotor_speed_mode": "free", "drivetrain_inertia": 500.0, "wind_velocity": [3.0, -2.0, 0.5],
-         "inflow_model": "pitt_peters", "shaft_tilt_lateral": -0.03},
+        {"rotor_speed_mode": "free", "drivetrain_inertia": 500.0,
+         "wind_velocity": [3.0, -2.0, 0.5], "inflow_model": "pitt_peters",
+         "shaft_tilt_lateral": -0.03},
         {"odom", "controls_vel", "torque"}),
     "imu_only_nan_velocities_prescribed": (
-        {"inflow_model": "prescribed", "inflow_ratio": 0.04, "hinge_sequence": "FLP", "hinge_separation": 0.2},
+        {"inflow_model": "prescribed", "inflow_ratio": 0.04, "hinge_sequence": "FLP",
+         "hinge_separation": 0.2},
         {"imu", "controls_nan"}),
 }
 
 
 def _feed(pipelines, rng, t_ns, topics):
-    """One random message per topic at t_ns, the same into every pipeline (the node's `add`)."""
+    """Feed one random message per topic at t_ns, the same into every pipeline (node's `add`)."""
     msgs = []
     if "odom" in topics:
         q = np.array([0.05, -0.08, 0.3, 1.0]) + 0.02 * rng.standard_normal(4)
-        msgs.append(("odom", (tuple(q), tuple(rng.uniform(-20, 20, 3)), tuple(rng.uniform(-0.3, 0.3, 3)),
-                              "odom", "base_link", (1.0, 2.0, 9.0 + rng.uniform(-1, 1)))))
+        msgs.append(("odom", (tuple(q), tuple(rng.uniform(-20, 20, 3)),
+                              tuple(rng.uniform(-0.3, 0.3, 3)), "odom", "base_link",
+                              (1.0, 2.0, 9.0 + rng.uniform(-1, 1)))))
     if "imu" in topics:
-        msgs.append(("imu", (tuple(rng.uniform(-0.3, 0.3, 3)), tuple(np.array([0, 0, 9.8]) + rng.uniform(-2, 2, 3)))))
+        msgs.append(("imu", (tuple(rng.uniform(-0.3, 0.3, 3)),
+                             tuple(np.array([0, 0, 9.8]) + rng.uniform(-2, 2, 3)))))
     if "accel" in topics:
         msgs.append(("accel", (tuple(rng.uniform(-2, 2, 3)), tuple(rng.uniform(-0.5, 0.5, 3)))))
-    pos = [0.3 + 0.02 * rng.standard_normal(), 0.03 * rng.standard_normal(), 0.03 * rng.standard_normal(), 0.0]
+    pos = [0.3 + 0.02 * rng.standard_normal(), 0.03 * rng.standard_normal(),
+           0.03 * rng.standard_normal(), 0.0]
     vel = list(rng.uniform(-0.2, 0.2, 3)) + [27.0 + rng.uniform(-1, 1)]
     if "controls_vel" in topics:
         eff = [0.0, 0.0, 0.0, 6e4 + 1e4 * rng.standard_normal()] if "torque" in topics else []
@@ -86,16 +93,19 @@ def _scale_close(actual, reference, what, rtol=1e-12):
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_advance_live_equals_advance(name):
-    """Truth: `Pipeline.advance` (the reference). Two pipelines get the same random messages at
-    ~200 Hz with jittered stamps; at each 50 Hz instant the live one starts from the reference's
-    state (so only one interval's round-off is compared, not a trajectory's growth). The step
-    count must be equal, the state within 1e-12 of its scale, every output within 1e-10 of its
-    scale. Why not 1e-12 for the outputs: the input rows differ by ~1e-16 (held to 1e-13 below),
-    but one interval's RK4 steps through the stiff blade equations amplify that; measured worst
-    case, the free rotor speed driven by a noisy torque: lag rate off by 7e-13 rad/s, hub moment
-    by 1.3e-7 N·m of 1.1e4 (1.2e-11). The compiled stages themselves are held to 1e-12/1e-13
-    by the next tests. A sign or index slip in any assembly branch, a wrong packed slot or
-    interleaving, or a different step count would be off by O(1)."""
+    """Truth: `Pipeline.advance` (the reference).
+
+    Two pipelines get the same random messages at ~200 Hz with jittered stamps; at each 50 Hz
+    instant the live one starts from the reference's state (so only one interval's round-off is
+    compared, not a trajectory's growth). The step count must be equal, the state within 1e-12
+    of its scale, every output within 1e-10 of its scale. Why not 1e-12 for the outputs: the
+    input rows differ by ~1e-16 (held to 1e-13 below), but one interval's RK4 steps through the
+    stiff blade equations amplify that; measured worst case, the free rotor speed driven by a
+    noisy torque: lag rate off by 7e-13 rad/s, hub moment by 1.3e-7 N·m of 1.1e4 (1.2e-11). The
+    compiled stages themselves are held to 1e-12/1e-13 by the next tests. A sign or index slip
+    in any assembly branch, a wrong packed slot or interleaving, or a different step count
+    would be off by O(1).
+    """
     over, topics = CASES[name]
     p = defaults()
     p.update(over)
@@ -114,20 +124,23 @@ def test_advance_live_equals_advance(name):
             fast.y = ref.y.copy()
         a, b = ref.advance(t_out), fast.advance_live(t_out)
         assert b.packed is not None and b.stamp_ns == a.stamp_ns == t_out and b.names == a.names
-        for f in ("force", "moment", "positions", "velocities", "inflow", "thrust", "torque", "power", "coning"):
+        for f in OUTPUTS:
             _scale_close(getattr(b, f), getattr(a, f), f"{name} instant {k} {f}", rtol=1e-10)
         _scale_close(fast.y, ref.y, f"{name} state")
         assert fast.health.steps == ref.health.steps and fast.t_ns == ref.t_ns == t_out
         assert b.packed[live.P_FINITE] == 1.0
-    assert fallbacks == [T0 + NS // 50]   # only the first instant (the equilibrium start) was not compiled
+    assert fallbacks == [T0 + NS // 50]   # only the first instant (equilibrium start) not compiled
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_input_rows_equal_input_table(name):
-    """Truth: `Pipeline.input_table` (Signal.sample + _assemble). The compiled rows at random
-    times inside and after the held samples, with a random causal limit, agree to 1e-13 of each
-    input's scale: the same operations but for the 3x3 frame products (round-off ~1e-16); any
-    misplaced column, sign, interpolation index or held slope would show as O(1) differences."""
+    """Truth: `Pipeline.input_table` (Signal.sample + _assemble).
+
+    The compiled rows at random times inside and after the held samples, with a random causal
+    limit, agree to 1e-13 of each input's scale: the same operations but for the 3x3 frame
+    products (round-off ~1e-16); any misplaced column, sign, interpolation index or held slope
+    would show as O(1) differences.
+    """
     over, topics = CASES[name]
     p = defaults()
     p.update(over)
@@ -137,25 +150,29 @@ def test_input_rows_equal_input_table(name):
         _feed((pl,), rng, T0 + j * NS // 200, topics)
     acfg, maxlen, hold, _ = pl._live_config()
     ST, VA = zip(*[sg.held() for sg in pl._live_signals()])
-    for limit in (T0 + 7 * NS // 200, T0 + 29 * NS // 200 + 12345, T0 + 2 * NS):   # the last: held, stale
+    # the last limit is after every sample: held values, stale slopes
+    for limit in (T0 + 7 * NS // 200, T0 + 29 * NS // 200 + 12345, T0 + 2 * NS):
         times = np.sort(rng.uniform(T0 - 0.01 * NS, limit + 0.9 * NS, 9)).astype(float)
         U = np.empty((times.size, kernel.NU))
         live.input_rows(ST, VA, maxlen, hold, pl._control_has_rate, acfg, times, limit, U)
         U0 = pl.input_table(times, limit)
         for name_, a, b in (("v", kernel.U_V, 3), ("a-g", kernel.U_A, 3), ("w", kernel.U_W, 3),
-                            ("wdot", kernel.U_WD, 3), ("omega", kernel.U_OM, 2), ("controls", kernel.U_TH0, 6),
-                            ("accs", kernel.U_ACCS, 3), ("wind", kernel.U_WIND, 3), ("drive", kernel.U_QDRIVE, 2)):
+                            ("wdot", kernel.U_WD, 3), ("omega", kernel.U_OM, 2),
+                            ("controls", kernel.U_TH0, 6), ("accs", kernel.U_ACCS, 3),
+                            ("wind", kernel.U_WIND, 3), ("drive", kernel.U_QDRIVE, 2)):
             _scale_close(U[:, a:a + b], U0[:, a:a + b], f"{name} U[{name_}]", rtol=1e-13)
         assert np.all(U[:, kernel.U_G:kernel.U_G + 3] == 0.0)   # gravity travels in a - g
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_pack_equals_output(name):
-    """Truth: `Pipeline._output` (kernel evaluation, then `OutputBlock.from_arrays`). For random
-    states and the case's input row, the packed output (frame conversion to the published hub
-    frame, interleaved joints, wrapped azimuth, thrust, torque, power, inflow, coning) agrees to
-    1e-12 of each quantity's scale: the same evaluation and the same operations but for the
-    3x3 output products, so only round-off (~1e-16) separates them."""
+    """Truth: `Pipeline._output` (kernel evaluation, then `OutputBlock.from_arrays`).
+
+    For random states and the case's input row, the packed output (frame conversion to the
+    published hub frame, interleaved joints, wrapped azimuth, thrust, torque, power, inflow,
+    coning) agrees to 1e-12 of each quantity's scale: the same evaluation and the same
+    operations but for the 3x3 output products, so only round-off (~1e-16) separates them.
+    """
     over, topics = CASES[name]
     p = defaults()
     p.update(over)
@@ -179,25 +196,28 @@ def test_pack_equals_output(name):
         ref = pl._output(T0, u)
         P = live.pack(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, u, acfg)
         got = pl._unpack(T0, P, ref.names)
-        for f in ("force", "moment", "positions", "velocities", "inflow", "thrust", "torque", "power", "coning"):
+        for f in OUTPUTS:
             _scale_close(getattr(got, f), getattr(ref, f), f"{name} trial {trial} {f}")
         assert 0.0 <= got.positions[-1] < 2 * math.pi
 
 
 @pytest.mark.parametrize("cw", [False, True])
 def test_frames_against_hand_rotation(cw):
-    """Truth: the rotations written out here. Level odometry (no IMU), body (FLU) velocity
-    v = (vx, vy, vz) and rates (p, q, r); shaft tilts i forward, j lateral. Seed eq. 4a: hub-body
-    = T_j T_i (FLU -> FRD: y, z negated); cw: the mirror y -> -y for polar vectors and
-    -(mirror) for axial ones (frames.py). a - g at rest is +g up (FLU), so (0, 0, -g) in FRD. The
-    hub_wrench force is the hub-body force with y and z negated (published z up along the shaft),
-    mirrored for cw, and the thrust is its z. Exact to round-off (1e-13 relative): any sign,
-    transposition or tilt-order slip is O(sin i) or more."""
+    """Truth: the rotations written out here.
+
+    Level odometry (no IMU), body (FLU) velocity v = (vx, vy, vz) and rates (p, q, r); shaft
+    tilts i forward, j lateral. Seed eq. 4a: hub-body = T_j T_i (FLU -> FRD: y, z negated); cw:
+    the mirror y -> -y for polar vectors and -(mirror) for axial ones (frames.py). a - g at
+    rest is +g up (FLU), so (0, 0, -g) in FRD. The hub_wrench force is the hub-body force with
+    y and z negated (published z up along the shaft), mirrored for cw, and the thrust is its z.
+    Exact to round-off (1e-13 relative): any sign, transposition or tilt-order slip is O(sin i)
+    or more.
+    """
     i, j, g = 0.06, -0.04, 9.80665
     vx, vy, vz, pr, qr, rr = 30.0, -4.0, 2.0, 0.1, -0.2, 0.05
     p = defaults()
-    p.update({"shaft_tilt_forward": i, "shaft_tilt_lateral": j, "rotation_direction": "cw" if cw else "ccw",
-              "gravity": g})
+    p.update({"shaft_tilt_forward": i, "shaft_tilt_lateral": j, "gravity": g,
+              "rotation_direction": "cw" if cw else "ccw"})
     pl = Pipeline(p)
     for k in range(4):
         pl.add("odom", T0 + k * NS // 100, ((0.0, 0.0, 0.0, 1.0), (vx, vy, vz), (pr, qr, rr)))
@@ -217,8 +237,10 @@ def test_frames_against_hand_rotation(cw):
     acfg, maxlen, hold, _ = pl._live_config()
     ST, VA = zip(*[sg.held() for sg in pl._live_signals()])
     U = np.empty((1, kernel.NU))
-    live.input_rows(ST, VA, maxlen, hold, pl._control_has_rate, acfg, np.array([T0 + 0.02 * NS]), T0 + NS, U)
-    for what, got, want in (("v", U[0, kernel.U_V:kernel.U_V + 3], v_hub), ("w", U[0, kernel.U_W:kernel.U_W + 3], w_hub),
+    live.input_rows(ST, VA, maxlen, hold, pl._control_has_rate, acfg, np.array([T0 + 0.02 * NS]),
+                    T0 + NS, U)
+    for what, got, want in (("v", U[0, kernel.U_V:kernel.U_V + 3], v_hub),
+                            ("w", U[0, kernel.U_W:kernel.U_W + 3], w_hub),
                             ("a-g", U[0, kernel.U_A:kernel.U_A + 3], amg_hub)):
         _scale_close(got, want, f"{what} (cw={cw})", rtol=1e-13)
     # the output side: the packed hub_wrench from a hub-body evaluation of the same state
@@ -232,13 +254,16 @@ def test_frames_against_hand_rotation(cw):
     m_pub = np.array([-m[0], -m[1], m[2]]) if cw else np.array([m[0], -m[1], -m[2]])
     _scale_close(P[live.P_FORCE:live.P_FORCE + 3], f_pub, "published force", rtol=1e-13)
     _scale_close(P[live.P_MOMENT:live.P_MOMENT + 3], m_pub, "published moment", rtol=1e-13)
-    assert P[live.P_THRUST] == P[live.P_FORCE + 2] and P[live.P_THRUST] > 0.0   # thrust up the shaft
+    assert P[live.P_THRUST] == P[live.P_FORCE + 2] and P[live.P_THRUST] > 0.0   # up the shaft
 
 
 def test_reset_path_equals_advance():
-    """Truth: `advance`'s reset (equilibrium at the instant, counted, reported). A state with a
-    flap rate beyond MAX_RATE after the step makes the compiled step report code 3; the live
-    path must reset exactly as the reference (same state, resets, last_error, outputs)."""
+    """Truth: `advance`'s reset (equilibrium at the instant, counted, reported).
+
+    A state with a flap rate beyond MAX_RATE after the step makes the compiled step report code
+    3; the live path must reset exactly as the reference (same state, resets, last_error,
+    outputs).
+    """
     p = defaults()
     ref, fast = Pipeline(p), Pipeline(p)
     rng = np.random.default_rng(5)
@@ -250,17 +275,21 @@ def test_reset_path_equals_advance():
     bad[2 * N] = 2000.0   # rad/s: stays beyond MAX_RATE over 20 ms
     ref.y, fast.y = bad.copy(), bad.copy()
     a, b = ref.advance(T0 + NS // 50), fast.advance_live(T0 + NS // 50)
-    assert ref.health.resets == fast.health.resets == 1 and fast.health.last_error == ref.health.last_error
+    assert ref.health.resets == fast.health.resets == 1
+    assert fast.health.last_error == ref.health.last_error
     _scale_close(fast.y, ref.y, "reset state")
     for f in ("force", "moment", "positions", "velocities"):
         _scale_close(getattr(b, f), getattr(a, f), f"reset {f}")
 
 
 def test_signal_held_matches_lists():
-    """Truth: the Signal's own lists (`arrays`). After in-order adds past the capacity (front
-    drops and buffer compaction), an out-of-order insert, a repeated stamp, `extend`, `trim` and
-    `clear`, the views `held` returns equal the lists exactly: a stale buffer row would make the
-    compiled step read a sample the reference does not have."""
+    """Truth: the Signal's own lists (`arrays`).
+
+    After in-order adds past the capacity (front drops and buffer compaction), an out-of-order
+    insert, a repeated stamp, `extend`, `trim` and `clear`, the views `held` returns equal the
+    lists exactly: a stale buffer row would make the compiled step read a sample the reference
+    does not have.
+    """
     rng = np.random.default_rng(11)
     sg = Signal(maxlen=8)
     t = 0
@@ -287,16 +316,19 @@ def test_signal_held_matches_lists():
 
 
 def test_scalar_position_rate_equals_position_rates():
-    """Truth: `pipeline.position_rates` (the numpy rule the offline evaluator applies to whole
-    runs). Its Python-float twin for the node's per-message path must give the identical
-    numbers (==: the same IEEE operations in the same order) for 1, 2 and 3 samples, evenly and
-    unevenly spaced (ratio beyond RATE_SPACING_RATIO: the last interval's slope), so live and
-    offline control rates cannot drift apart."""
+    """Truth: `pipeline.position_rates`, the numpy rule the offline evaluator applies to runs.
+
+    Its Python-float twin for the node's per-message path must give the identical numbers (==:
+    the same IEEE operations in the same order) for 1, 2 and 3 samples, evenly and unevenly
+    spaced (ratio beyond RATE_SPACING_RATIO: the last interval's slope), so live and offline
+    control rates cannot drift apart.
+    """
     from rotor_dynamics.pipeline import _position_rate, position_rates
     rng = np.random.default_rng(23)
     for trial in range(300):
         M = int(rng.integers(1, 4))
-        gaps = rng.choice([5_000_000, 5_000_123, 2_400_000, 11_000_000, 20_000_000], M - 1) if M > 1 else []
+        spacings = [5_000_000, 5_000_123, 2_400_000, 11_000_000, 20_000_000]
+        gaps = rng.choice(spacings, M - 1) if M > 1 else []
         stamps = [T0] + [T0 + int(g) for g in np.cumsum(gaps)]
         rows = [rng.standard_normal(6) for _ in range(M)]
         want = position_rates(np.array(stamps, np.int64), np.array([r[:3] for r in rows]))[-1]
@@ -305,13 +337,15 @@ def test_scalar_position_rate_equals_position_rates():
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_prepared_steps_give_the_same_numbers(name):
-    """Truth: `advance_live` without `prepare_live` (itself held to `advance` above). The node
-    integrates ahead after every input message that does not complete the next instant; the
-    output must be bit for bit the same (==: the same steps on the same rows, split in two
-    calls), also when the work must be discarded: a late sample stamped before the prepared
-    horizon, a first message on a topic not heard before, a change of the controls' has-rate
-    flags, a parameter change. Checks that the prepared work is used in the ordinary case, so
-    the test compares something."""
+    """Truth: `advance_live` without `prepare_live` (itself held to `advance` above).
+
+    The node integrates ahead after every input message that does not complete the next
+    instant; the output must be bit for bit the same (==: the same steps on the same rows,
+    split in two calls), also when the work must be discarded: a late sample stamped before the
+    prepared horizon, a first message on a topic not heard before, a change of the controls'
+    has-rate flags, a parameter change. Checks that the prepared work is used in the ordinary
+    case, so the test compares something.
+    """
     over, topics = CASES[name]
     p = defaults()
     p.update(over)
@@ -329,7 +363,7 @@ def test_prepared_steps_give_the_same_numbers(name):
             if k == 5 and t > t_out - NS // 100:   # a late IMU sample, stamped well before now
                 for pl in (plain, ahead):
                     pl.add("imu", t_out - 15 * NS // 1000, ((0.1, 0.0, 0.0), (0.0, 0.0, 9.0)))
-            if k == 8 and t > t_out - NS // 100:   # a first accel message (a topic not heard before)
+            if k == 8 and t > t_out - NS // 100:   # a first accel message (a new topic)
                 for pl in (plain, ahead):
                     pl.add("accel", t - NS // 1000, ((0.5, 0.0, 0.0), (0.0, 0.1, 0.0)))
             if k == 11 and t > t_out - NS // 100:   # velocities stop: the has-rate flags change
@@ -339,11 +373,12 @@ def test_prepared_steps_give_the_same_numbers(name):
         if k == 13:
             for pl in (plain, ahead):
                 pl.set_parameters({"lag_damper": 1500.0})
-        had = ahead._ahead is not None and ahead._ahead[0] == t_out and ahead._ahead_valid(ahead._ahead)
+        prepared = ahead._ahead
+        had = prepared is not None and prepared[0] == t_out and ahead._ahead_valid(prepared)
         used.append(had)
         a, b = plain.advance_live(t_out), ahead.advance_live(t_out)
         assert np.array_equal(a.packed, b.packed), (name, k)
         assert np.array_equal(plain.y, ahead.y) and plain.health.steps == ahead.health.steps
     assert not used[4] and not used[12]   # the late IMU sample and the parameter change: redone
-    if "controls_nan" not in topics:       # (there a random velocity is NaN: the flags change often)
+    if "controls_nan" not in topics:       # (there a random NaN velocity: the flags change often)
         assert sum(used) >= 10, used       # otherwise the prepared work was used

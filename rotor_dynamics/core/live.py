@@ -27,7 +27,8 @@ _njit = K._njit
 # in the base frame; IMU f (3), ω (3); accel a (3), ω̇ (3); controls θ0, A1s, B1s and their
 # rates; Ω; control rates (their slope is the control acceleration); wind world (3) + body (3);
 # drive torque; base position in the world (3)
-S_POSE, S_TWIST, S_IMU, S_ACCEL, S_CONTROLS, S_OMEGA, S_CRATES, S_WIND, S_TORQUE, S_POSITION = range(10)
+(S_POSE, S_TWIST, S_IMU, S_ACCEL, S_CONTROLS, S_OMEGA, S_CRATES, S_WIND, S_TORQUE,
+ S_POSITION) = range(10)
 NSIG = 10
 
 # assembly constants (acfg)
@@ -83,9 +84,12 @@ def _put(a, at, x):
 
 @_njit
 def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
-    """Kernel input rows (layout `kernel.U_*`) at `times` (ns as float) from the samples stamped
-    <= limit: `Pipeline.input_table(times, limit)` (interpolation `kernel.interp_rows`, the
-    same as `Signal.sample`; assembly `Pipeline._assemble`, row by row). U is (times.size, NU)."""
+    """Fill U (times.size, NU) with the kernel input rows (layout `kernel.U_*`) at `times`.
+
+    `times` in ns as float, from the samples stamped <= limit: `Pipeline.input_table(times,
+    limit)` (interpolation `kernel.interp_rows`, the same as `Signal.sample`; assembly
+    `Pipeline._assemble`, row by row).
+    """
     R = times.size
     lim = np.full(R, limit)
     val = []
@@ -112,7 +116,8 @@ def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
             p = val[S_POSE][r]
             nq = math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
             qx, qy, qz, qw = p[0] / nq, p[1] / nq, p[2] / nq, p[3] / nq
-            gb = (-g * (2 * (qx * qz - qy * qw)), -g * (2 * (qy * qz + qx * qw)), -g * (1 - 2 * (qx * qx + qy * qy)))
+            gb = (-g * (2 * (qx * qz - qy * qw)), -g * (2 * (qy * qz + qx * qw)),
+                  -g * (1 - 2 * (qx * qx + qy * qy)))
         else:
             gb = (0.0, 0.0, -g)
         v = (0.0, 0.0, 0.0)
@@ -179,9 +184,12 @@ def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
             if got[S_POSE]:   # R(q)^T w (frames.world_to_body_rows)
                 x, y, z, q = qx, qy, qz, qw
                 vx, vy, vz = ww
-                ww = ((1 - 2 * (y * y + z * z)) * vx + 2 * (x * y + z * q) * vy + 2 * (x * z - y * q) * vz,
-                      2 * (x * y - z * q) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z + x * q) * vz,
-                      2 * (x * z + y * q) * vx + 2 * (y * z - x * q) * vy + (1 - 2 * (x * x + y * y)) * vz)
+                ww = ((1 - 2 * (y * y + z * z)) * vx + 2 * (x * y + z * q) * vy
+                      + 2 * (x * z - y * q) * vz,
+                      2 * (x * y - z * q) * vx + (1 - 2 * (x * x + z * z)) * vy
+                      + 2 * (y * z + x * q) * vz,
+                      2 * (x * z + y * q) * vx + 2 * (y * z - x * q) * vy
+                      + (1 - 2 * (x * x + y * y)) * vz)
             if body:
                 wv = val[S_WIND][r]
                 ww = (ww[0] + wv[3], ww[1] + wv[4], ww[2] + wv[5])
@@ -190,7 +198,8 @@ def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
             h0, h1, h2 = acfg[A_HUB], acfg[A_HUB + 1], acfg[A_HUB + 2]
             if got[S_POSE]:
                 x, y, z, q = qx, qy, qz, qw
-                hz = 2 * (x * z - y * q) * h0 + 2 * (y * z + x * q) * h1 + (1 - 2 * (x * x + y * y)) * h2
+                hz = (2 * (x * z - y * q) * h0 + 2 * (y * z + x * q) * h1
+                      + (1 - 2 * (x * x + y * y)) * h2)
             else:
                 hz = h2
             rad = acfg[A_RADIUS]
@@ -199,19 +208,19 @@ def input_rows(ST, VA, maxlen, hold, has_rate, acfg, times, limit, U):
 
 
 @_njit
-def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen, hold, has_rate, acfg, m0,
-         horizon):
-    """`Pipeline.advance` from t0 to t1 (integer ns, t1 >= t0, inside MAX_CATCHUP) in one call,
-    or the part of it that the inputs already fix.
+def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen, hold, has_rate,
+         acfg, m0, horizon):
+    """Run `Pipeline.advance` from t0 to t1 in one call, or the part the inputs already fix.
 
-    n = ceil((t1 − t0) / dt_max) RK4 steps over input rows at the half steps (`input_rows`), Ω
-    for the step size from the controls at t0 (the nominal one with the free rotor speed). y is
-    the state after the first m0 of those steps (m0 = 0: the state at t0). With horizon < 0: the
-    remaining steps, the state check of `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate:
-    the caller resets, since the reset state needs `Rotor.equilibrium_state`) and the loads at
-    t1 packed (`P_*`, as `OutputBlock.from_arrays`); with a code != 0 the packed output is that
-    of the unchecked state (the caller replaces it). With horizon >= 0 (ns): only the steps
-    whose input rows all lie before it (never the last step), no check, no output.
+    t0, t1 integer ns, t1 >= t0, inside MAX_CATCHUP. n = ceil((t1 − t0) / dt_max) RK4 steps
+    over input rows at the half steps (`input_rows`), Ω for the step size from the controls at
+    t0 (the nominal one with the free rotor speed). y is the state after the first m0 of those
+    steps (m0 = 0: the state at t0). With horizon < 0: the remaining steps, the state check of
+    `Pipeline._checked` (code 1 non-finite, 2 angle, 3 rate: the caller resets, since the reset
+    state needs `Rotor.equilibrium_state`) and the loads at t1 packed (`P_*`, as
+    `OutputBlock.from_arrays`); with a code != 0 the packed output is that of the unchecked
+    state (the caller replaces it). With horizon >= 0 (ns): only the steps whose input rows all
+    lie before it (never the last step), no check, no output.
     Returns (y, code, n, steps done so far, input row at t1, packed); the last two are empty
     for a partial call. The steps are those of the whole call, so the parts give its numbers.
     """
@@ -220,8 +229,8 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
     if t1 > t0:
         om0 = acfg[A_OMEGA]
         if acfg[A_FREE] == 0.0 and ST[S_OMEGA].size > 0:
-            ov, _, oc = K.interp_rows(ST[S_OMEGA], VA[S_OMEGA], np.full(1, float(t0)), np.full(1, t1),
-                                      maxlen[S_OMEGA], 1e9, hold[S_OMEGA])
+            ov, _, oc = K.interp_rows(ST[S_OMEGA], VA[S_OMEGA], np.full(1, float(t0)),
+                                      np.full(1, t1), maxlen[S_OMEGA], 1e9, hold[S_OMEGA])
             if oc[0] > 0:
                 om0 = ov[0, 0]
         st = acfg[A_STEP]   # Rotor.time_step: one azimuth step, 5 ms for a (nearly) stopped rotor
@@ -270,15 +279,19 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
 
 @_njit
 def pack(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, acfg):
-    """The output at state y and input row u, packed (`P_*`): `Pipeline._output` with the
-    kernel, laid out as `OutputBlock.from_arrays` does (published hub frame, interleaved joints)."""
+    """Evaluate the loads at state y and input row u and pack the output (`P_*`).
+
+    `Pipeline._output` with the kernel, laid out as `OutputBlock.from_arrays` does (published
+    hub frame, interleaved joints).
+    """
     N = icfg[1]
     j = 3 * N + 1
     out = np.zeros(K.NO)
     pitch = np.empty((2, N))
     dy = np.empty(y.size)
     work = np.empty((K.NW, elem.shape[1]))
-    loads = N > 0   # a run-time True: a literal would compile `evaluate` once more (see kernel.integrate)
+    # a run-time True: a literal would compile `evaluate` once more (see kernel.integrate)
+    loads = N > 0
     K.evaluate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u, dy, out, pitch, loads, work)
     P = np.empty(P_JOINTS + 2 * j)
     f = _mat(acfg, A_FOUT, out[K.O_F], out[K.O_F + 1], out[K.O_F + 2])
