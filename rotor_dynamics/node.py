@@ -5,14 +5,18 @@ the offline evaluator:
 
 - Subscription callbacks convert a message to plain numbers (header stamp in integer ns) and
   queue it; when no step is running they also feed the queue into the pipeline (inputs only,
-  in arrival order, as a step would), so the step that completes an instant adds one message.
-  They never integrate and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s) from its
+  in arrival order, as a step would), so the step that completes an instant adds one message,
+  and integrate toward the next instant as far as the inputs held fix it
+  (`Pipeline.prepare_live`: the same steps and numbers), so that step has only its last RK4
+  steps left. They never publish and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s) from its
   topic's previous stamps and from the node's clock is refused before it is queued
   (`pipeline.StampScreen`: a sensor glitch such as sec = 2**31 - 1), counted on /diagnostics.
 - A timer at `publish_rate`, in ROS time (so `use_sim_time` with `/clock` works), drains the
   queue into the pipeline and then processes every output instant of the absolute grid
   t_k = k / publish_rate (integer ns, `pipeline.grid_time`) that is <= now and after the last
-  processed one: `pipeline.advance(t_k)`, then `hub_wrench` and `blade_states` stamped t_k. A
+  processed one: `pipeline.advance_live(t_k)` (input rows, RK4, state check and the packed output
+  in one compiled call, `core.live`; the numbers of `pipeline.advance`), then `hub_wrench` and
+  `blade_states` stamped t_k, filled from the packed vector into reused messages. A
   backlog of more than `MAX_PENDING` instants (a clock jump, or a machine too slow for real time)
   is skipped to the latest instant and counted. The offline evaluator uses the same grid, so a
   bag replayed with `/clock` gives the same numbers live and offline.
@@ -37,7 +41,6 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, Vector3Stamped, WrenchStamped
@@ -56,6 +59,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
+from .core.live import P_FINITE, P_FORCE, P_JOINTS, P_MOMENT
 from .pipeline import MAX_STAMP_JUMP_NS, NS, Pipeline, StampScreen, grid_index, grid_time
 from .urdf import build_urdf
 
@@ -214,7 +218,11 @@ class RotorDynamicsNode(Node):
         self._description = None
         self._publish_description()
         self._wrench_msg = WrenchStamped()
+        self._wrench_force = self._wrench_msg.wrench.force
+        self._wrench_torque = self._wrench_msg.wrench.torque
+        self._wrench_frame: str | None = None   # header.frame_id last set on _wrench_msg
         self._states_msg = JointState()
+        self._states_names: list[str] | None = None   # name last set on _states_msg
 
         self._rate = self.pipeline.params["publish_rate"]
         self.timer = self.create_timer(1.0 / self._rate, self._on_timer)
@@ -231,8 +239,8 @@ class RotorDynamicsNode(Node):
         """Run two steps on a scratch pipeline, so that compiling the kernel (seconds on a fresh
         install, then cached) happens before the timer starts rather than at the first output."""
         scratch = Pipeline(values)
-        scratch.advance(0)
-        scratch.advance(NS // 100)
+        scratch.advance_live(0)
+        scratch.advance_live(NS // 100)   # the compiled live step (core.live)
 
     # -- parameters ------------------------------------------------------------------------
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -353,8 +361,14 @@ class RotorDynamicsNode(Node):
                         self.triggered += len(self.step_to(now, until_ns=target))
                         return
             # Feed the pipeline now (same messages, same order as a drain in step_to), so that the
-            # step of the completing message only adds that one.
+            # step of the completing message only adds that one, and integrate toward the next
+            # instant as far as these inputs fix it (Pipeline.prepare_live: the same numbers), so
+            # that step has only its last RK4 steps left.
             self._drain_inbox()
+            if self._t_last is not None and self._t_last == self.pipeline.t_ns:
+                t0 = time.perf_counter()
+                self.pipeline.prepare_live(self._next_instant())
+                self._compute += time.perf_counter() - t0   # part of the step (real-time factor)
         finally:
             self._step_lock.release()
 
@@ -497,7 +511,7 @@ class RotorDynamicsNode(Node):
             t_k = grid_time(k, rate)
             t_prev = self.pipeline.t_ns
             t0 = time.perf_counter()
-            out = self.pipeline.advance(t_k)
+            out = self.pipeline.advance_live(t_k)   # one compiled call (core.live)
             self._compute += time.perf_counter() - t0
             if t_prev is not None and t_k > t_prev:
                 self._sim_advanced += (t_k - t_prev) / NS
@@ -514,8 +528,8 @@ class RotorDynamicsNode(Node):
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
             self.get_logger().error(f"integration: {self._last_error}")
-        if not (np.isfinite(out.force).all() and np.isfinite(out.moment).all()
-                and np.isfinite(out.positions).all() and np.isfinite(out.velocities).all()):
+        P = out.packed   # Pipeline.advance_live: force, moment, positions, velocities in one vector
+        if not P[P_FINITE]:
             self._last_error = "non-finite output not published"
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
@@ -523,20 +537,30 @@ class RotorDynamicsNode(Node):
                                     throttle_duration_sec=WARN_THROTTLE)
             return
         # hub_wrench first (the latency-critical output), blade_states after; both messages are
-        # reused (publish serializes them at once), which saves building them every time.
+        # reused (publish serializes them at once), and fields that rarely change (frame id,
+        # joint names) are set only when they do: every rclpy field assignment is type-checked.
         w = self._wrench_msg
-        ns_to_stamp(out.stamp_ns, w.header.stamp)
-        w.header.frame_id = self.pipeline.params["hub_frame_id"]
-        f, m = out.force.tolist(), out.moment.tolist()
-        force, torque = w.wrench.force, w.wrench.torque
-        force.x, force.y, force.z = f
-        torque.x, torque.y, torque.z = m
+        sec, nanosec = divmod(out.stamp_ns, NS)
+        stamp = w.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        frame_id = self.pipeline.params["hub_frame_id"]
+        if frame_id != self._wrench_frame:
+            w.header.frame_id = self._wrench_frame = frame_id
+        fx, fy, fz, mx, my, mz = P[P_FORCE:P_MOMENT + 3].tolist()
+        force, torque = self._wrench_force, self._wrench_torque
+        force.x, force.y, force.z = fx, fy, fz
+        torque.x, torque.y, torque.z = mx, my, mz
         self.wrench_pub.publish(w)
         js = self._states_msg
-        ns_to_stamp(out.stamp_ns, js.header.stamp)
-        js.name = list(out.names)
-        js.position = array.array("d", np.asarray(out.positions, float).tobytes())   # the same doubles
-        js.velocity = array.array("d", np.asarray(out.velocities, float).tobytes())
+        stamp = js.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        if out.names != self._states_names:
+            self._states_names = list(out.names)
+            js.name = list(out.names)
+        j = len(out.names)
+        # the same doubles, as array.array (the type rclpy takes without a per-element check)
+        js.position = array.array("d", P[P_JOINTS:P_JOINTS + j].tobytes())
+        js.velocity = array.array("d", P[P_JOINTS + j:P_JOINTS + 2 * j].tobytes())
         self.states_pub.publish(js)
         self.published += 1
         self._last_output = out
