@@ -21,7 +21,9 @@ import numpy as np
 
 from . import kernel as K
 
-_njit = K._njit
+# IEEE-exact (no fast-math): the step handles absolute times in ns as float64 (~1.7e18), whose
+# differences a reassociated expression would lose; the kernel calls keep their own flags.
+_njit = K._exact
 
 # input signals, in this order (Pipeline._live_signals): quaternion (x, y, z, w); v (3), ω (3)
 # in the base frame; IMU f (3), ω (3); accel a (3), ω̇ (3); controls θ0, A1s, B1s and their
