@@ -377,6 +377,25 @@ def _fast(kind: str, raw):
     return t, (names, list(vals[0]), list(vals[1]), list(vals[2]))
 
 
+def _wind_fast(raw) -> tuple[int, tuple[float, float, float], str]:
+    """Read a geometry_msgs/Vector3Stamped directly: (stamp ns, (x, y, z), frame_id).
+
+    The same as `_wind_decode` of rosbags' message, or `CdrRefused` (rosbags then decides).
+    """
+    t, pos = _header(raw)
+    frame = bytes(raw[16:pos - 1]).decode()   # checked by _string_end
+    pos = _align(pos, 8)
+    _end_ok(raw, pos + 24)
+    return t, struct.unpack_from("<3d", raw, pos), frame
+
+
+def _wind_decode(msg) -> tuple[int, tuple[float, float, float], str]:
+    """Return (stamp ns, (x, y, z), frame_id) of a deserialized Vector3Stamped."""
+    v = msg.vector
+    return (stamp_ns(msg.header.stamp), (float(v.x), float(v.y), float(v.z)),
+            str(msg.header.frame_id))
+
+
 def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct: bool = True):
     """Decode one kind's messages in recording order.
 
@@ -1184,10 +1203,12 @@ def read_side_inputs(paths: Sequence[str | Path], wind_topic: str | None, odom_t
             for _, _, raw in _bag_order_messages(reader, wind_conns):
                 out.wind_read += 1
                 try:
-                    msg = reader.deserialize(raw, WIND_TYPE)
-                    v = msg.vector
-                    rows.append((stamp_ns(msg.header.stamp), (float(v.x), float(v.y), float(v.z)),
-                                 str(msg.header.frame_id)))
+                    try:   # the direct read (a 50 Hz wind is 18 µs a message through rosbags)
+                        if not reader.is2:
+                            raise CdrRefused("not CDR")
+                        rows.append(_wind_fast(raw))
+                    except CdrRefused:
+                        rows.append(_wind_decode(reader.deserialize(raw, WIND_TYPE)))
                 except Exception:  # noqa: BLE001 - undecodable: skipped and counted
                     out.wind_undecodable += 1
             rows.sort(key=lambda r: r[0])   # stable: equal stamps keep the bag order

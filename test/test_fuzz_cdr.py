@@ -195,6 +195,62 @@ def test_fast_path_is_rosbags_or_refuses(kind):
     assert seen["accepted"] >= 30 and seen["refused"] >= 30, seen
 
 
+@st.composite
+def wind_bytes(draw):
+    """Return the CDR bytes of a random Vector3Stamped, possibly corrupted (as `corrupted`)."""
+    Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
+    f = draw(st.lists(floats, min_size=3, max_size=3))
+    msg = T[ev.WIND_TYPE](header=Header(stamp=Time(sec=draw(secs), nanosec=draw(nsecs)),
+                                        frame_id=draw(text)), vector=_v3(f))
+    raw = bytearray(TS.serialize_cdr(msg, ev.WIND_TYPE))
+    op = draw(st.sampled_from(["u32", "truncate", "trailing", "insert", "flip", "none", "none"]))
+    if op == "u32" and len(raw) >= 16:
+        pos = draw(st.sampled_from([12, 4, 8]))   # the frame_id length, or the stamp
+        raw[pos:pos + 4] = struct.pack("<I", draw(st.sampled_from(U32_EXTREMES)))
+    elif op == "truncate":
+        raw = raw[: draw(st.integers(0, len(raw)))]
+    elif op == "trailing":
+        raw += bytes(draw(st.lists(st.integers(0, 255), min_size=1, max_size=9)))
+    elif op == "insert":
+        pos = draw(st.integers(0, len(raw)))
+        raw[pos:pos] = bytes(draw(st.integers(1, 7)))
+    elif op == "flip" and raw:
+        pos = draw(st.integers(0, len(raw) - 1))
+        raw[pos] ^= draw(st.integers(1, 255))
+    return bytes(raw)
+
+
+def test_wind_fast_path_is_rosbags_or_refuses():
+    """Check that the direct Vector3Stamped read (the wind topic) is rosbags' answer or refuses.
+
+    Truth: rosbags' deserializer then `bagio._wind_decode`: stamp, vector (bit for bit, NaN and
+    -0.0 included) and frame id equal, and nothing accepted that rosbags refuses.
+    """
+    from rotor_dynamics import bagio
+
+    seen = {"accepted": 0, "refused": 0}
+
+    @FUZZ
+    @given(raw=wind_bytes())
+    def check(raw):
+        try:
+            got = bagio._wind_fast(raw)
+        except bagio.CdrRefused:
+            seen["refused"] += 1
+            return
+        seen["accepted"] += 1
+        try:
+            want = bagio._wind_decode(TS.deserialize_cdr(raw, ev.WIND_TYPE))
+        except Exception:  # noqa: BLE001 - any refusal of rosbags counts
+            want = None
+        assert want is not None, "the fast path accepted bytes rosbags refuses"
+        assert got[0] == want[0] and got[2] == want[2]
+        assert np.asarray(got[1]).tobytes() == np.asarray(want[1]).tobytes()
+
+    check()
+    assert seen["accepted"] >= 30 and seen["refused"] >= 30, seen
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_decode_stream_equals_rosbags(kind):
     """Check that the stream decode equals rosbags.
