@@ -26,14 +26,16 @@ def main() -> int:
 
     class FloorNode(Node):
         def __init__(self) -> None:
-            super().__init__("rotor_dynamics", automatically_declare_parameters_from_overrides=True)
-            self.period = int(round(NS / float(self.get_parameter_or("publish_rate", rclpy.Parameter(
-                "publish_rate", value=50.0)).value)))
+            super().__init__("rotor_dynamics",
+                             automatically_declare_parameters_from_overrides=True)
+            self.period = int(round(NS / float(self.get_parameter_or(
+                "publish_rate", rclpy.Parameter("publish_rate", value=50.0)).value)))
             self.newest: dict[str, int] = {}
             self.next_t: int | None = None
             self.msg = WrenchStamped()
             self.pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
-            for kind, typ, qos in (("odom", Odometry, qos_profile_sensor_data), ("imu", Imu, qos_profile_sensor_data),
+            for kind, typ, qos in (("odom", Odometry, qos_profile_sensor_data),
+                                   ("imu", Imu, qos_profile_sensor_data),
                                    ("controls", JointState, 10)):
                 self.create_subscription(typ, kind, lambda m, k=kind: self.on_input(k, m), qos)
 
