@@ -2,13 +2,15 @@
 """Input-to-output latency of the rotor_dynamics node at 200 Hz input (run by hand).
 
     .venv/bin/python bench/bench_latency.py [--rate 200] [--controls-rate HZ] [--duration 10]
-                                            [--params-file config/uh60.yaml] [--set publish_rate=50 ...]
+                                            [--params-file config/uh60.yaml]
+                                            [--set publish_rate=50 ...]
                                             [--floor | --compare ROUNDS]
 
 Starts the node as a separate process exactly as a user would (the venv's `rotor_dynamics_node`
 with `--ros-args --params-file ...`), publishes `odom` and `imu` at --rate Hz (sensor-data QoS)
-and `controls` at --controls-rate (default the same rate), all stamped with the current system time, and subscribes to
-`hub_wrench`. Every clock is the same system clock, so stamps and wall times are comparable.
+and `controls` at --controls-rate (default the same rate), all stamped with the current system
+time, and subscribes to `hub_wrench`. Every clock is the same system clock, so stamps and wall
+times are comparable.
 
 Definitions (all times in the test process, system clock):
 
@@ -27,11 +29,12 @@ Definitions (all times in the test process, system clock):
 --compare ROUNDS measures the node and the floor node (below) alternately in one run, ROUNDS
 measurements of --duration s each, and prints what the node adds to the floor (p50 and p99
 differences and ratios): the figure to judge the node by on a shared machine, where the absolute
-latency moves with the load from run to run. --floor measures bench/latency_floor_node.py instead: the same topics, QoS, completion rule and
-executor with no physics, i.e. the latency Python rclpy and DDS alone give on this machine.
-ROTOR_DYNAMICS_NODE=/path/to/executable benchmarks another build of the node (e.g. the one in a
-colcon install/ tree). The first --warmup seconds are discarded. Prints count, p50, p99 and max of both, the achieved
-output rate and the node's real-time factor from /diagnostics.
+latency moves with the load from run to run. --floor measures bench/latency_floor_node.py
+instead: the same topics, QoS, completion rule and executor with no physics, i.e. the latency
+Python rclpy and DDS alone give on this machine. ROTOR_DYNAMICS_NODE=/path/to/executable
+benchmarks another build of the node (e.g. the one in a colcon install/ tree). The first --warmup
+seconds are discarded. Prints count, p50, p99 and max of both, the achieved output rate and the
+node's real-time factor from /diagnostics.
 """
 from __future__ import annotations
 
@@ -54,16 +57,21 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=10.0, help="measured seconds")
     ap.add_argument("--warmup", type=float, default=2.0, help="discarded seconds at the start")
     ap.add_argument("--params-file", default=str(ROOT / "config" / "uh60.yaml"))
-    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="-p override for the node")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="-p override for the node")
     ap.add_argument("--collective", type=float, default=0.32)
     ap.add_argument("--controls-rate", type=float, default=None,
-                    help="controls rate, Hz (default: --rate; a slower topic completes instants later)")
-    ap.add_argument("--dump", metavar="FILE.npy", help="save (stamp ns, completing publish s, arrival s) per output")
+                    help="controls rate, Hz (default: --rate; a slower topic completes instants "
+                         "later)")
+    ap.add_argument("--dump", metavar="FILE.npy",
+                    help="save (stamp ns, completing publish s, arrival s) per output")
     ap.add_argument("--floor", action="store_true",
-                    help="measure bench/latency_floor_node.py (same trigger rule, no physics) instead of the node")
+                    help="measure bench/latency_floor_node.py (same trigger rule, no physics) "
+                         "instead of the node")
     ap.add_argument("--compare", type=int, default=0, metavar="ROUNDS",
-                    help="measure the node and the floor node side by side, alternating, ROUNDS times each "
-                         "(--duration s per measurement), and print what the node adds to the floor")
+                    help="measure the node and the floor node side by side, alternating, ROUNDS "
+                         "times each (--duration s per measurement), and print what the node adds "
+                         "to the floor")
     args = ap.parse_args(argv)
 
     os.environ.setdefault("ROS_DOMAIN_ID", "65")
@@ -78,14 +86,18 @@ def main(argv=None) -> int:
 
 
 def stats(x) -> str:
-    return f"n={len(x)}  p50={np.percentile(x, 50):7.2f} ms  p99={np.percentile(x, 99):7.2f} ms  max={np.max(x):7.2f} ms"
+    return (f"n={len(x)}  p50={np.percentile(x, 50):7.2f} ms  "
+            f"p99={np.percentile(x, 99):7.2f} ms  max={np.max(x):7.2f} ms")
 
 
 def report(args, m: dict) -> None:
     """Print the figures of one measurement."""
-    print(f"input {args.rate:g} Hz odom+imu, {m['ctl_rate']:g} Hz controls for {m['span']:.1f} s; node: {m['cmd']}")
-    print(f"input-to-output latency: {stats(m['comp'])}   (completing input published -> output arrived)")
-    print(f"sample age at output   : {stats(m['lat'])}   (any sample published -> first output covering it)")
+    print(f"input {args.rate:g} Hz odom+imu, {m['ctl_rate']:g} Hz controls for {m['span']:.1f} s; "
+          f"node: {m['cmd']}")
+    print(f"input-to-output latency: {stats(m['comp'])}   "
+          f"(completing input published -> output arrived)")
+    print(f"sample age at output   : {stats(m['lat'])}   "
+          f"(any sample published -> first output covering it)")
     print(f"output delay           : {stats(m['delay'])}")
     print(f"output rate            : {m['rate']:.1f} Hz")
     print(f"real-time factor       : {m['rtf']}")
@@ -107,17 +119,19 @@ def compare(args) -> int:
             if m is None:
                 return 1
             name = "floor" if floor else "node "
-            print(f"round {r + 1} {name}: input-to-output {stats(m['comp'])}   output {m['rate']:.1f} Hz, "
+            print(f"round {r + 1} {name}: input-to-output {stats(m['comp'])}   "
+                  f"output {m['rate']:.1f} Hz, "
                   f"load {os.getloadavg()[0]:.2f}", flush=True)
             pooled[floor].append(m["comp"])
             per_round[floor].append((np.percentile(m["comp"], 50), np.percentile(m["comp"], 99)))
     node, floor = np.concatenate(pooled[False]), np.concatenate(pooled[True])
     print(f"node  (pooled): {stats(node)}")
     print(f"floor (pooled): {stats(floor)}")
-    n50, n99, f50, f99 = (np.percentile(node, 50), np.percentile(node, 99), np.percentile(floor, 50),
-                          np.percentile(floor, 99))
+    n50, n99, f50, f99 = (np.percentile(node, 50), np.percentile(node, 99),
+                          np.percentile(floor, 50), np.percentile(floor, 99))
     d = np.array(per_round[False]) - np.array(per_round[True])
-    print(f"node - floor  : p50 {n50 - f50:+.2f} ms (x{n50 / f50:.2f}), p99 {n99 - f99:+.2f} ms (x{n99 / f99:.2f}); "
+    print(f"node - floor  : p50 {n50 - f50:+.2f} ms (x{n50 / f50:.2f}), "
+          f"p99 {n99 - f99:+.2f} ms (x{n99 / f99:.2f}); "
           f"median of the {args.compare} per-round differences: p50 {np.median(d[:, 0]):+.2f} ms, "
           f"p99 {np.median(d[:, 1]):+.2f} ms")
     return 0
@@ -139,7 +153,8 @@ def measure(args, floor: bool) -> dict | None:
     if floor:   # the same trigger rule without the physics: what rclpy and DDS cost here
         cmd = [sys.executable, str(Path(__file__).with_name("latency_floor_node.py"))]
     else:
-        cmd = [str(Path(os.environ.get("ROTOR_DYNAMICS_NODE", Path(sys.executable).parent / "rotor_dynamics_node")))]
+        cmd = [str(Path(os.environ.get("ROTOR_DYNAMICS_NODE",
+                                       Path(sys.executable).parent / "rotor_dynamics_node")))]
     cmd += ["--ros-args", "--params-file", args.params_file]
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
@@ -205,8 +220,10 @@ def measure(args, floor: bool) -> dict | None:
         deadline = time.monotonic() + 120.0
         while not outputs and time.monotonic() < deadline and proc.poll() is None:
             ex.spin_once(timeout_sec=0.05)
-        if outputs and not args.compare:   # start-up as `ros2 run` sees it: launch to the first hub_wrench
-            print(f"start-up               : first output {time.monotonic() - launched:.2f} s after launch")
+        # start-up as `ros2 run` sees it: launch to the first hub_wrench
+        if outputs and not args.compare:
+            print(f"start-up               : first output "
+                  f"{time.monotonic() - launched:.2f} s after launch")
         if not outputs:
             print("no output from the node:", proc.poll(), file=sys.stderr)
             return None
@@ -264,8 +281,8 @@ def measure(args, floor: bool) -> dict | None:
     delay = (o_arr - o_stamp / 1e9) * 1e3
     n_out = int(np.sum(o_stamp / 1e9 <= o_stamp[0] / 1e9 + span)) if len(out) else 0
 
-    return {"cmd": " ".join(cmd[1:]), "ctl_rate": ctl_rate, "span": span, "comp": comp, "lat": lat, "delay": delay,
-            "rate": n_out / span, "rtf": rtf[-1] if rtf else "n/a"}
+    return {"cmd": " ".join(cmd[1:]), "ctl_rate": ctl_rate, "span": span, "comp": comp,
+            "lat": lat, "delay": delay, "rate": n_out / span, "rtf": rtf[-1] if rtf else "n/a"}
 
 
 if __name__ == "__main__":
