@@ -8,8 +8,8 @@ the offline evaluator:
   in arrival order, as a step would), so the step that completes an instant adds one message,
   and integrate toward the next instant as far as the inputs held fix it
   (`Pipeline.prepare_live`: the same steps and numbers), so that step has only its last RK4
-  steps left. They never publish and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s) from its
-  topic's previous stamps and from the node's clock is refused before it is queued
+  steps left. They never publish and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s)
+  from its topic's previous stamps and from the node's clock is refused before it is queued
   (`pipeline.StampScreen`: a sensor glitch such as sec = 2**31 - 1), counted on /diagnostics.
 - A timer at `publish_rate`, in ROS time (so `use_sim_time` with `/clock` works), drains the
   queue into the pipeline and then processes every output instant of the absolute grid
@@ -130,7 +130,8 @@ def descriptor_for(p) -> ParameterDescriptor:
     if p.type == "double" and (p.min is not None or p.max is not None):
         lo = p.min if p.min is not None else -FLOAT_MAX
         hi = p.max if p.max is not None else FLOAT_MAX
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=0.0)]
     elif p.type == "integer" and (p.min is not None or p.max is not None):
         lo = int(p.min) if p.min is not None else -(2 ** 63)
         hi = int(p.max) if p.max is not None else 2 ** 63 - 1
@@ -139,7 +140,7 @@ def descriptor_for(p) -> ParameterDescriptor:
 
 
 def plain_value(value: Any) -> Any:
-    """An rclpy parameter value as plain Python (arrays -> list) for the schema."""
+    """Convert an rclpy parameter value to plain Python (arrays -> list) for the schema."""
     if isinstance(value, (array.array, tuple)):
         return list(value)
     if isinstance(value, list) and value and isinstance(value[0], bytes):  # [] declared as bytes
@@ -160,7 +161,8 @@ class RotorDynamicsNode(Node):
         self._warned_joints: set[str] = set()
         self._warned_unstamped: set[str] = set()
         self._screen = StampScreen()           # refuses outlying header stamps (see _queue)
-        self._step_lock = threading.Lock()     # step_to runs from the timer or from an input callback
+        # step_to runs from the timer or from an input callback
+        self._step_lock = threading.Lock()
         self._newest: dict[str, int] = {}       # newest stamp per input topic (ns)
         self._heard: dict[str, int] = {}        # ROS time of the last message per input topic (ns)
         self._t_last: int | None = None
@@ -232,12 +234,16 @@ class RotorDynamicsNode(Node):
         p = self.pipeline.params
         self.get_logger().info(
             f"{p['hinge_sequence']} rotor, {p['num_blades']} blades, R = {p['radius']:g} m, "
-            f"{p['rotation_direction']}, inflow {p['inflow_model']}, publishing at {self._rate:g} Hz")
+            f"{p['rotation_direction']}, inflow {p['inflow_model']}, "
+            f"publishing at {self._rate:g} Hz")
 
     @staticmethod
     def _warm_up(values: dict) -> None:
-        """Run two steps on a scratch pipeline, so that compiling the kernel (seconds on a fresh
-        install, then cached) happens before the timer starts rather than at the first output."""
+        """Compile the kernel before the timer starts, by two steps on a scratch pipeline.
+
+        Run two steps on a scratch pipeline, so that compiling the kernel (seconds on a fresh
+        install, then cached) happens before the timer starts rather than at the first output.
+        """
         scratch = Pipeline(values)
         scratch.advance_live(0)
         scratch.advance_live(NS // 100)   # the compiled live step (core.live)
@@ -262,8 +268,11 @@ class RotorDynamicsNode(Node):
             return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
 
     def _restore_descriptor_types(self, parameters: list[Parameter]) -> None:
-        """rclpy writes the type of a refused value into a dynamically typed descriptor; put the
-        type of the value actually kept back, so `ros2 param describe` tells the truth."""
+        """Put back the descriptor type of each parameter whose new value was refused.
+
+        rclpy writes the type of a refused value into a dynamically typed descriptor; put the
+        type of the value actually kept back, so `ros2 param describe` tells the truth.
+        """
         for q in parameters:
             if q.name in BY_NAME and self.has_parameter(q.name):
                 d = self.describe_parameter(q.name)
@@ -271,7 +280,7 @@ class RotorDynamicsNode(Node):
                     d.type = self.get_parameter(q.name).type_.value
 
     def _queue_parameters(self, parameters: list[Parameter]) -> None:
-        """Accepted changes take effect at the next step (see `_apply_pending`)."""
+        """Queue accepted changes: they take effect at the next step (see `_apply_pending`)."""
         with self._lock:
             for q in parameters:
                 if q.name in BY_NAME:
@@ -287,7 +296,8 @@ class RotorDynamicsNode(Node):
         except ParameterError as exc:   # validated already; only a race could get here
             self.get_logger().error(f"parameter change not applied: {exc}")
             return
-        self.get_logger().info("parameters applied: " + ", ".join(f"{k}={v!r}" for k, v in changes.items()))
+        self.get_logger().info("parameters applied: "
+                               + ", ".join(f"{k}={v!r}" for k, v in changes.items()))
         rate = self.pipeline.params["publish_rate"]
         if rate != self._rate:
             self._rate = rate
@@ -295,9 +305,12 @@ class RotorDynamicsNode(Node):
         self._publish_description()
 
     def _publish_description(self) -> None:
-        """The URDF on `robot_description` (DESIGN §10) while `publish_robot_description` is
+        """Publish the URDF on `robot_description` (DESIGN §10), or withdraw the publisher.
+
+        The URDF on `robot_description` (DESIGN §10) while `publish_robot_description` is
         true, again whenever a parameter change alters it; its rotating links carry the node's
-        namespace as prefix (`rotor_dynamics.urdf`), so tandem rotors share one TF tree."""
+        namespace as prefix (`rotor_dynamics.urdf`), so tandem rotors share one TF tree.
+        """
         if not self.pipeline.params["publish_robot_description"]:
             if self.description_pub is not None:
                 self.destroy_publisher(self.description_pub)
@@ -309,7 +322,8 @@ class RotorDynamicsNode(Node):
             self._callback_failed("robot description", exc)
             return
         if self.description_pub is None:
-            self.description_pub = self.create_publisher(String, "robot_description", DESCRIPTION_QOS)
+            self.description_pub = self.create_publisher(String, "robot_description",
+                                                         DESCRIPTION_QOS)
         if text != self._description:
             self._description = text
             self.description_pub.publish(String(data=text))
@@ -320,7 +334,8 @@ class RotorDynamicsNode(Node):
         if t == 0:   # an unstamped message: use the receive time rather than the epoch
             if kind not in self._warned_unstamped:
                 self._warned_unstamped.add(kind)
-                self.get_logger().warning(f"{kind}: header.stamp is zero; using the receive time instead")
+                self.get_logger().warning(f"{kind}: header.stamp is zero; "
+                                          "using the receive time instead")
             t = self.get_clock().now().nanoseconds
         return t
 
@@ -332,8 +347,9 @@ class RotorDynamicsNode(Node):
         if not self._screen.admit(kind, t_ns, now):
             self.get_logger().warning(
                 f"{kind}: message dropped, header stamp {t_ns / NS:.3f} s is more than "
-                f"{MAX_STAMP_JUMP_NS / NS:g} s from the topic's previous stamps and from the clock "
-                f"({now / NS:.3f} s); {self._screen.refused[kind]} dropped so far",
+                f"{MAX_STAMP_JUMP_NS / NS:g} s from the topic's previous stamps "
+                f"and from the clock ({now / NS:.3f} s); "
+                f"{self._screen.refused[kind]} dropped so far",
                 throttle_duration_sec=WARN_THROTTLE)
             return
         if len(self._inbox) == self._inbox.maxlen:
@@ -373,8 +389,10 @@ class RotorDynamicsNode(Node):
             self._step_lock.release()
 
     def _next_instant(self) -> int:
-        """The first grid instant after the last processed one (ns), cached: grid_index and
-        grid_time use Fractions, too slow for every input message."""
+        """Return the first grid instant after the last processed one (ns).
+
+        Cached: grid_index and grid_time use Fractions, too slow for every input message.
+        """
         key = (self._t_last, self._rate)
         if key != self._next_key:
             self._next_key = key
@@ -382,8 +400,11 @@ class RotorDynamicsNode(Node):
         return self._next_t
 
     def _complete_until(self, now: int) -> int:
-        """Every input topic heard from within input_timeout has delivered a message stamped at or
-        after this instant (ns): no message stamped at or before it can still arrive."""
+        """Return the instant (ns) up to which the inputs are complete.
+
+        Every input topic heard from within input_timeout has delivered a message stamped at or
+        after this instant (ns): no message stamped at or before it can still arrive.
+        """
         timeout = self.pipeline.params["input_timeout"] * NS
         active = [self._newest[k] for k, h in self._heard.items() if now - h <= timeout]
         return min(active) if active else now
@@ -418,14 +439,16 @@ class RotorDynamicsNode(Node):
         try:
             a = msg.accel.linear
             w = msg.accel.angular
-            self._queue("accel", self._stamp("accel", msg.header), (a.x, a.y, a.z), (w.x, w.y, w.z))
+            self._queue("accel", self._stamp("accel", msg.header), (a.x, a.y, a.z),
+                        (w.x, w.y, w.z))
         except Exception as exc:  # noqa: BLE001
             self._callback_failed("accel", exc)
 
     def _on_wind(self, msg: Vector3Stamped) -> None:
         try:
             v = msg.vector
-            self._queue("wind", self._stamp("wind", msg.header), (v.x, v.y, v.z), msg.header.frame_id)
+            self._queue("wind", self._stamp("wind", msg.header), (v.x, v.y, v.z),
+                        msg.header.frame_id)
         except Exception as exc:  # noqa: BLE001
             self._callback_failed("wind", exc)
 
@@ -450,14 +473,16 @@ class RotorDynamicsNode(Node):
                     self._wind_refused_seen = pl.health.wind_refused_frame
                     frames = pl.odom_frames or ("", "")
                     self.get_logger().warning(
-                        f"wind: message refused, frame '{pl.health.wind_last_refused}' is neither the "
-                        f"odometry frame '{frames[0]}' (world) nor its child frame '{frames[1]}' "
+                        f"wind: message refused, frame '{pl.health.wind_last_refused}' is "
+                        f"neither the odometry frame '{frames[0]}' (world) "
+                        f"nor its child frame '{frames[1]}' "
                         f"(body); {pl.health.wind_refused_frame} refused so far",
                         throttle_duration_sec=WARN_THROTTLE)
                 elif not ok:
                     self.get_logger().warning(
                         f"{kind}: message dropped (NaN/Inf or inconsistent fields); "
-                        f"{pl.health.dropped[kind]} dropped so far", throttle_duration_sec=WARN_THROTTLE)
+                        f"{pl.health.dropped[kind]} dropped so far",
+                        throttle_duration_sec=WARN_THROTTLE)
             except Exception as exc:  # noqa: BLE001
                 self._callback_failed(kind, exc)
 
@@ -470,8 +495,9 @@ class RotorDynamicsNode(Node):
             now = clock.now().nanoseconds
             until = None
             if self._t_last is not None and not clock.ros_time_is_active:
-                # wall time: an instant whose inputs are not complete yet is left to the input trigger
-                # for up to one output period (then processed anyway: a late or stopped topic)
+                # wall time: an instant whose inputs are not complete yet is left to the input
+                # trigger for up to one output period (then processed anyway: a late or stopped
+                # topic)
                 until = max(self._complete_until(now), now - int(NS / self._rate))
             with self._step_lock:
                 self.step_to(now, until_ns=until)
@@ -479,8 +505,11 @@ class RotorDynamicsNode(Node):
             self._callback_failed("timer", exc)
 
     def step_to(self, now_ns: int, until_ns: int | None = None) -> list:
-        """Process the output instants up to now_ns (or until_ns, if earlier; see the module
-        docstring); returns them."""
+        """Process the output instants up to now_ns and return them.
+
+        Process the output instants up to now_ns (or until_ns, if earlier; see the module
+        docstring); returns them.
+        """
         self._apply_pending()
         self._drain_inbox()
         rate = self._rate
@@ -490,7 +519,8 @@ class RotorDynamicsNode(Node):
         if self._t_last is None or now_ns < self._t_last:
             if self._t_last is not None:
                 self.clock_jumps += 1
-                self.get_logger().warning(f"time jumped backwards by {(self._t_last - now_ns) / NS:.3f} s; "
+                self.get_logger().warning("time jumped backwards by "
+                                          f"{(self._t_last - now_ns) / NS:.3f} s; "
                                           "restarting the time base")
             ks = [grid_index(now_ns, rate)]
         else:
@@ -501,8 +531,9 @@ class RotorDynamicsNode(Node):
                 self.skipped_instants += k_now - k_first
                 self.clock_jumps += 1
                 self.get_logger().warning(
-                    f"{k_now - k_first + 1} output instants pending (clock jump or computation slower "
-                    "than real time); skipping to the latest", throttle_duration_sec=WARN_THROTTLE)
+                    f"{k_now - k_first + 1} output instants pending (clock jump or computation "
+                    "slower than real time); skipping to the latest",
+                    throttle_duration_sec=WARN_THROTTLE)
                 ks = [k_now]
             else:
                 ks = list(range(k_first, k_now + 1))
@@ -528,7 +559,8 @@ class RotorDynamicsNode(Node):
             self._error_until = time.monotonic() + ERROR_HOLD
             self._error_shown = False
             self.get_logger().error(f"integration: {self._last_error}")
-        P = out.packed   # Pipeline.advance_live: force, moment, positions, velocities in one vector
+        # Pipeline.advance_live: force, moment, positions, velocities in one vector
+        P = out.packed
         if not P[P_FINITE]:
             self._last_error = "non-finite output not published"
             self._error_until = time.monotonic() + ERROR_HOLD
@@ -593,31 +625,41 @@ class RotorDynamicsNode(Node):
                 if self._received[name] and h.dropped[name] == self._received[name]:
                     st.level, st.message = DiagnosticStatus.WARN, "every message dropped (NaN/Inf)"
                 elif name == "wind" and self._received[name]:
-                    st.level, st.message = DiagnosticStatus.WARN, "no message usable (frame refused or not resolved yet); using wind_velocity"
+                    st.level, st.message = (DiagnosticStatus.WARN,
+                                            "no message usable (frame refused or not resolved "
+                                            "yet); using wind_velocity")
                 elif name in REQUIRED_INPUTS:
-                    st.level, st.message = DiagnosticStatus.WARN, "no message received; running on defaults"
+                    st.level, st.message = (DiagnosticStatus.WARN,
+                                            "no message received; running on defaults")
                 elif name == "wind":
-                    st.level, st.message = DiagnosticStatus.OK, "not published (optional); using wind_velocity"
+                    st.level, st.message = (DiagnosticStatus.OK,
+                                            "not published (optional); using wind_velocity")
             elif age > timeout:
-                st.level, st.message = DiagnosticStatus.WARN, f"stale: {age:.3f} s old > input_timeout {timeout:g} s; holding the last value"
+                st.level, st.message = (DiagnosticStatus.WARN,
+                                        f"stale: {age:.3f} s old > input_timeout {timeout:g} s; "
+                                        "holding the last value")
             else:
                 st.level, st.message = DiagnosticStatus.OK, "fresh"
             st.values = [KeyValue(key="age", value="none" if age is None else f"{age:.6f}"),
                          KeyValue(key="input_timeout", value=f"{timeout:g}"),
                          KeyValue(key="received", value=str(self._received[name])),
                          KeyValue(key="dropped_nonfinite", value=str(h.dropped[name])),
-                         KeyValue(key="dropped_bad_stamp", value=str(self._screen.refused.get(name, 0)))]
+                         KeyValue(key="dropped_bad_stamp",
+                                  value=str(self._screen.refused.get(name, 0)))]
             if name == "wind":
-                frame, vel = self.pipeline.wind_last or ("world (wind_velocity)", p["wind_velocity"])
+                frame, vel = self.pipeline.wind_last or ("world (wind_velocity)",
+                                                         p["wind_velocity"])
                 st.values += [KeyValue(key="refused_frame", value=str(h.wind_refused_frame)),
                               KeyValue(key="last_refused_frame", value=h.wind_last_refused),
-                              KeyValue(key="pending_frame", value=str(len(self.pipeline._wind_pending))),
+                              KeyValue(key="pending_frame",
+                                       value=str(len(self.pipeline._wind_pending))),
                               KeyValue(key="frame", value=frame),
                               KeyValue(key="velocity", value=",".join(f"{x:.6g}" for x in vel))]
             arr.status.append(st)
 
         st = DiagnosticStatus(name=prefix + "integration", hardware_id=self.get_name())
-        if wall < self._error_until or not self._error_shown:   # at least once, then for ERROR_HOLD
+        # at least once, then for ERROR_HOLD
+        if wall < self._error_until or not self._error_shown:
             st.level, st.message = DiagnosticStatus.ERROR, self._last_error or "state reset"
             self._error_shown = True
         else:
@@ -657,10 +699,12 @@ class RotorDynamicsNode(Node):
         if self._rtf is None:
             st.level, st.message = DiagnosticStatus.OK, "no step yet"
         elif self._rtf < 1.0:
-            st.level, st.message = DiagnosticStatus.WARN, f"{self._rtf:.2f}: computation slower than real time"
+            st.level, st.message = (DiagnosticStatus.WARN,
+                                    f"{self._rtf:.2f}: computation slower than real time")
         else:
             st.level, st.message = DiagnosticStatus.OK, f"{self._rtf:.2f}"
-        st.values = [KeyValue(key="real_time_factor", value="none" if self._rtf is None else f"{self._rtf:.4f}"),
+        st.values = [KeyValue(key="real_time_factor",
+                              value="none" if self._rtf is None else f"{self._rtf:.4f}"),
                      KeyValue(key="window", value=f"{window:.3f}"),
                      KeyValue(key="publish_rate", value=f"{self._rate:g}")]
         arr.status.append(st)
@@ -673,7 +717,8 @@ def main(args=None) -> int:
     Ctrl-C is clean however often and whenever it comes: SIGINT (and SIGTERM) set a flag that
     the spin loop reads every STOP_POLL seconds (rclpy's own handler is not installed, so no
     KeyboardInterrupt lands inside a compilation or an rcl call); then SIGINT is ignored while
-    the node is taken down, and the clean-up is idempotent."""
+    the node is taken down, and the clean-up is idempotent.
+    """
     state: dict[str, Any] = {"node": None, "executor": None}
     code = 0
     try:
@@ -719,7 +764,8 @@ def _run(args, state: dict) -> int:
     except Exception as exc:  # noqa: BLE001 - e.g. a parameter refused by its descriptor
         if not rclpy.ok():
             pass   # Ctrl-C shut the context down (under the constructor, or under a take)
-        elif type(exc).__name__ in ("InvalidParameterValueException", "InvalidParameterTypeException"):
+        elif type(exc).__name__ in ("InvalidParameterValueException",
+                                    "InvalidParameterTypeException"):
             rclpy.logging.get_logger("rotor_dynamics").fatal(f"bad parameters: {exc}")
             return 2
         else:
