@@ -56,25 +56,32 @@ MAX_RATE = 500.0                   # rad/s
 CONTROL_JOINTS = ("collective", "lateral_cyclic", "longitudinal_cyclic")
 ROTOR_JOINT = "rotor"
 WIND_PENDING_MAX = 100             # wind messages held until the odometry's frame ids are known
-RATE_SPACING_RATIO = 2.0           # control rate from 3 positions only if their 2 spacings agree this well
+# control rate from 3 positions only if their 2 spacings agree this well
+RATE_SPACING_RATIO = 2.0
 
 
 @functools.lru_cache(maxsize=16)
 def _ratio(rate: float) -> tuple[int, int]:
-    """(numerator, denominator) of the rate as an exact fraction (Fraction() costs µs: the
-    node computes grid instants on every input message)."""
+    """Return the rate as an exact fraction, (numerator, denominator), cached.
+
+    (numerator, denominator) of the rate as an exact fraction (Fraction() costs µs: the
+    node computes grid instants on every input message).
+    """
     r = Fraction(rate)
     return r.numerator, r.denominator
 
 
 def grid_time(k: int, rate: float) -> int:
-    """Output instant k of the grid at `rate` Hz: floor(k·10⁹ / rate) ns, exact integer arithmetic."""
+    """Return output instant k of the grid at `rate` Hz: floor(k·10⁹ / rate) ns.
+
+    Exact integer arithmetic.
+    """
     num, den = _ratio(rate)
     return (int(k) * NS * den) // num
 
 
 def grid_index(t_ns: int, rate: float) -> int:
-    """The largest k with grid_time(k, rate) <= t_ns."""
+    """Return the largest k with grid_time(k, rate) <= t_ns."""
     num, den = _ratio(rate)
     k = (int(t_ns) * num) // (NS * den)
     while grid_time(k + 1, rate) <= t_ns:
@@ -93,7 +100,8 @@ class Signal:
     def __init__(self, maxlen: int = 64) -> None:
         self.maxlen = maxlen           # interpolation sees the last `maxlen` samples <= the limit
         self.hold_ns = math.inf        # the held slope lasts this long after the last sample
-        self.capacity: int | None = maxlen   # samples held (None: unbounded, see Pipeline.hold_inputs)
+        # samples held (None: unbounded, see Pipeline.hold_inputs)
+        self.capacity: int | None = maxlen
         self.stamps: list[int] = []
         self.values: list[np.ndarray] = []
         # The held samples as arrays for the compiled live step (`held`): buffers whose rows
@@ -140,8 +148,11 @@ class Signal:
             self._s += 1
 
     def extend(self, stamps: Sequence[int], values: np.ndarray) -> None:
-        """Append samples with strictly increasing stamps, all later than the held ones (the
-        same as `add` one by one, which the caller guarantees), without the capacity trim."""
+        """Append samples with strictly increasing stamps, all later than the held ones.
+
+        Append samples with strictly increasing stamps, all later than the held ones (the
+        same as `add` one by one, which the caller guarantees), without the capacity trim.
+        """
         self.stamps.extend(int(t) for t in stamps)
         self.values.extend(np.asarray(values, float))
         self._bt = None
@@ -162,9 +173,12 @@ class Signal:
         self.changed_from = -math.inf
 
     def held(self) -> tuple[np.ndarray, np.ndarray]:
-        """(stamps int64 (S,), values (S, d)) of the held samples, as views of buffers that an
+        """Return the held samples as views of buffers, for the compiled live step.
+
+        (stamps int64 (S,), values (S, d)) of the held samples, as views of buffers that an
         in-order `add` extends in place (the live path's cheap `arrays`; do not write to them).
-        Rebuilt from the lists after anything else changed them."""
+        Rebuilt from the lists after anything else changed them.
+        """
         bt, s, e = self._bt, self._s, self._e
         if bt is None or e - s != len(self.stamps) or (e > s and bt[e - 1] != self.stamps[-1]):
             S = len(self.stamps)
@@ -201,22 +215,26 @@ class Signal:
         lo = max(lo, min(first, n - 2))
         t = np.array(stamps[lo:n], np.int64)
         vals = self.values[lo:n]
-        v = np.concatenate(vals).reshape(len(vals), -1).astype(float, copy=False)   # = np.array(vals)
+        # = np.array(vals)
+        v = np.concatenate(vals).reshape(len(vals), -1).astype(float, copy=False)
         # the window holds only samples <= limit_ns, at most maxlen: every row sees all of them
-        val, sl, _ = kernel.interp_rows(t, v, times, np.full(times.size, t[-1]), self.maxlen, float(NS),
-                                        float(self.hold_ns))
+        val, sl, _ = kernel.interp_rows(t, v, times, np.full(times.size, t[-1]), self.maxlen,
+                                        float(NS), float(self.hold_ns))
         return val, sl
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """(stamps int64 (S,), values (S, d)) of the held samples."""
+        """Return the held samples: (stamps int64 (S,), values (S, d))."""
         if not self.stamps:
             return np.zeros(0, np.int64), np.zeros((0, 1))
         return np.array(self.stamps, dtype=np.int64), np.array(self.values, dtype=float)
 
     def sample_rows(self, times_ns: np.ndarray, limits_ns: np.ndarray, held=None):
-        """`sample` with a causal limit per row: (values, slopes, count) where count[r] is the number
-        of samples <= limits_ns[r]. Row r has exactly the numbers of `sample(times_ns[r:r+1],
-        limits_ns[r])` when count[r] > 0 (rows with count 0 are garbage: the caller splits on them).
+        """Interpolate like `sample`, with a causal limit per row.
+
+        `sample` with a causal limit per row: (values, slopes, count) where count[r] is the
+        number of samples <= limits_ns[r]. Row r has exactly the numbers of
+        `sample(times_ns[r:r+1], limits_ns[r])` when count[r] > 0 (rows with count 0 are garbage:
+        the caller splits on them).
         """
         st, v = held if held is not None else self.arrays()
         times = np.asarray(times_ns, float)
@@ -226,7 +244,8 @@ class Signal:
             d = v.shape[1] if v.size else 1
             val = np.repeat(v[:1], times.size, 0) if st.size else np.zeros((times.size, d))
             return val, np.zeros((times.size, d)), cnt
-        return kernel.interp_rows(st, v, times, limits, self.maxlen, float(NS), float(self.hold_ns))
+        return kernel.interp_rows(st, v, times, limits, self.maxlen, float(NS),
+                                  float(self.hold_ns))
 
 
 @dataclass
@@ -245,13 +264,15 @@ class Output:
     inflow: np.ndarray         # λ0, λs, λc
     coning: float
     health: dict[str, Any] = field(default_factory=dict)
-    # `Pipeline.advance_live`: the flat output (`core.live.P_*`) of which the arrays above are views
+    # `Pipeline.advance_live`: the flat output (`core.live.P_*`) of which the arrays above are
+    # views
     packed: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass
 class Health:
-    dropped: dict[str, int] = field(default_factory=lambda: {"odom": 0, "imu": 0, "controls": 0, "accel": 0, "wind": 0})
+    dropped: dict[str, int] = field(default_factory=lambda: {"odom": 0, "imu": 0, "controls": 0,
+                                                             "accel": 0, "wind": 0})
     wind_refused_frame: int = 0   # wind messages in a frame that is neither odometry frame
     wind_last_refused: str = ""   # the frame_id of the last one
     resets: int = 0
@@ -261,7 +282,8 @@ class Health:
     steps: int = 0
 
 
-_RESET_REASONS = {1: "non-finite rotor state", 2: f"flap or lag angle beyond {math.degrees(MAX_ANGLE):.0f} deg",
+_RESET_REASONS = {1: "non-finite rotor state",
+                  2: f"flap or lag angle beyond {math.degrees(MAX_ANGLE):.0f} deg",
                   3: f"flap or lag rate beyond {MAX_RATE:g} rad/s"}
 
 
@@ -285,10 +307,12 @@ class OutputBlock:
         return len(self.stamps)
 
     def output(self, j: int) -> Output:
-        return Output(stamp_ns=int(self.stamps[j]), force=self.force[j].copy(), moment=self.moment[j].copy(),
-                      names=list(self.names), positions=self.positions[j].copy(), velocities=self.velocities[j].copy(),
-                      thrust=float(self.thrust[j]), torque=float(self.torque[j]), power=float(self.power[j]),
-                      inflow=self.inflow[j].copy(), coning=float(self.coning[j]))
+        return Output(stamp_ns=int(self.stamps[j]), force=self.force[j].copy(),
+                      moment=self.moment[j].copy(), names=list(self.names),
+                      positions=self.positions[j].copy(), velocities=self.velocities[j].copy(),
+                      thrust=float(self.thrust[j]), torque=float(self.torque[j]),
+                      power=float(self.power[j]), inflow=self.inflow[j].copy(),
+                      coning=float(self.coning[j]))
 
     @classmethod
     def of(cls, pipeline: "Pipeline", outs: list[Output]) -> "OutputBlock":
@@ -296,14 +320,19 @@ class OutputBlock:
         m = 3 * N + 1
         st = lambda xs, d: np.array(xs, float).reshape(len(outs), d)  # noqa: E731
         return cls(np.array([o.stamp_ns for o in outs], np.int64), st([o.force for o in outs], 3),
-                   st([o.moment for o in outs], 3), _joint_names(N), st([o.positions for o in outs], m),
-                   st([o.velocities for o in outs], m), np.array([o.thrust for o in outs], float),
-                   np.array([o.torque for o in outs], float), np.array([o.power for o in outs], float),
-                   st([o.inflow for o in outs], 3), np.array([o.coning for o in outs], float))
+                   st([o.moment for o in outs], 3), _joint_names(N),
+                   st([o.positions for o in outs], m), st([o.velocities for o in outs], m),
+                   np.array([o.thrust for o in outs], float),
+                   np.array([o.torque for o in outs], float),
+                   np.array([o.power for o in outs], float), st([o.inflow for o in outs], 3),
+                   np.array([o.coning for o in outs], float))
 
     @classmethod
     def from_arrays(cls, pipeline: "Pipeline", stamps, Y, OUT, PITCH, u_rows) -> "OutputBlock":
-        """What `Pipeline._output` computes, row by row (same operations on (B, .) arrays)."""
+        """Build the block as `Pipeline._output` does, row by row.
+
+        The same operations on (B, .) arrays.
+        """
         rotor, F = pipeline.rotor, pipeline.frame
         N = rotor.N
         force, moment = OUT[:, kernel.O_F:kernel.O_F + 3], OUT[:, kernel.O_M:kernel.O_M + 3]
@@ -312,13 +341,16 @@ class OutputBlock:
         B = len(stamps)
         pos = np.empty((B, 3 * N + 1))
         vel = np.empty((B, 3 * N + 1))
-        pos[:, 0:3 * N:3], pos[:, 1:3 * N:3], pos[:, 2:3 * N:3] = Y[:, :N], Y[:, N:2 * N], PITCH[:, 0]
-        vel[:, 0:3 * N:3], vel[:, 1:3 * N:3], vel[:, 2:3 * N:3] = Y[:, 2 * N:3 * N], Y[:, 3 * N:4 * N], PITCH[:, 1]
+        pos[:, 0:3 * N:3], pos[:, 1:3 * N:3], pos[:, 2:3 * N:3] = (Y[:, :N], Y[:, N:2 * N],
+                                                                   PITCH[:, 0])
+        vel[:, 0:3 * N:3], vel[:, 1:3 * N:3], vel[:, 2:3 * N:3] = (Y[:, 2 * N:3 * N],
+                                                                   Y[:, 3 * N:4 * N], PITCH[:, 1])
         pos[:, -1], vel[:, -1] = np.remainder(Y[:, 4 * N], 2.0 * math.pi), Om
         torque = moment[:, 2].copy()
         mom = -(moment @ F.M.T) if F.clockwise else moment
-        return cls(np.asarray(stamps, np.int64), (force @ F.M.T) @ FLU_TO_FRD.T, mom @ FLU_TO_FRD.T, _joint_names(N),
-                   pos, vel, -force[:, 2], torque, torque * Om, Y[:, 4 * N + 1:4 * N + 4].copy(), np.mean(Y[:, :N], axis=1))
+        return cls(np.asarray(stamps, np.int64), (force @ F.M.T) @ FLU_TO_FRD.T,
+                   mom @ FLU_TO_FRD.T, _joint_names(N), pos, vel, -force[:, 2], torque,
+                   torque * Om, Y[:, 4 * N + 1:4 * N + 4].copy(), np.mean(Y[:, :N], axis=1))
 
 
 def _joint_names(N: int) -> list[str]:
@@ -326,9 +358,12 @@ def _joint_names(N: int) -> list[str]:
 
 
 def _joint_map(names: Sequence[str]) -> tuple[list[tuple[int, int]], int | None, list[str]]:
-    """What a JointState's names mean to `add_controls`: (message index, CONTROL_JOINTS index)
-    of each control joint in message order (so a repeated name's last entry wins), the index of
-    the last ROTOR_JOINT entry (or None), and the names not recognised."""
+    """Map a JointState's names to what they mean to `add_controls`.
+
+    (message index, CONTROL_JOINTS index) of each control joint in message order (so a repeated
+    name's last entry wins), the index of the last ROTOR_JOINT entry (or None), and the names not
+    recognised.
+    """
     controls, rotor, unknown = [], None, []
     for k, name in enumerate(names):
         if name in CONTROL_JOINTS:
@@ -349,12 +384,15 @@ def _no_inf(values) -> bool:
 
 
 def position_rates(stamps: np.ndarray, positions: np.ndarray) -> np.ndarray:
-    """The rate of each control sample from its positions (stamps int64 ns (M,), positions
+    """Return the rate of each control sample from its positions.
+
+    The rate of each control sample from its positions (stamps int64 ns (M,), positions
     (M, d)): the slope of the parabola through it and the two samples before it (the derivative at
     the newest point, a 3-point backward difference, O(h²)), or the slope of the last interval when
     only one sample precedes it or the two spacings differ by more than `RATE_SPACING_RATIO` (a
     parabola through unevenly spaced points overshoots); 0 for the first sample. Elementwise, so
-    any number of rows gives the same numbers for a row with the same predecessors."""
+    any number of rows gives the same numbers for a row with the same predecessors.
+    """
     t = np.asarray(stamps, np.int64)
     x = np.asarray(positions, float)
     r = np.zeros(x.shape)
@@ -366,17 +404,21 @@ def position_rates(stamps: np.ndarray, positions: np.ndarray) -> np.ndarray:
             ha, hb, sa, sb = h[:-1], h[1:], sl[:-1], sl[1:]
             ratio = hb / ha
             even = (ratio >= 1.0 / RATE_SPACING_RATIO) & (ratio <= RATE_SPACING_RATIO)
-            # Newton form p(t) = x_i + s_b (t − t_i) + D (t − t_i)(t − t_{i−1}): p'(t_i) = s_b + D h_b
+            # Newton form p(t) = x_i + s_b (t − t_i) + D (t − t_i)(t − t_{i−1}):
+            # p'(t_i) = s_b + D h_b
             quad = sb + (sb - sa) * (hb / (ha + hb))[:, None]
             r[2:] = np.where(even[:, None], quad, sb)
     return r
 
 
 def _position_rate(stamps: Sequence[int], positions: Sequence[np.ndarray]) -> list[float]:
-    """`position_rates(stamps, positions)[-1]` for at most 3 samples (the controls message being
+    """Return the newest sample's rate as `position_rates` does, in Python floats.
+
+    `position_rates(stamps, positions)[-1]` for at most 3 samples (the controls message being
     added and its held predecessors; the first 3 components of each row), in Python floats:
     the same IEEE operations in the same order, so the same numbers (test_live_step.py), at a
-    fraction of numpy's cost for 3 rows on the node's per-message path."""
+    fraction of numpy's cost for 3 rows on the node's per-message path.
+    """
     M = len(stamps)
     if M < 2:
         return [0.0, 0.0, 0.0]
@@ -395,9 +437,12 @@ def _position_rate(stamps: Sequence[int], positions: Sequence[np.ndarray]) -> li
 
 
 def admissible(kind: str, *fields: np.ndarray) -> np.ndarray:
-    """Which rows of an odom / imu / accel batch the pipeline accepts (fields as `add_many`'s,
+    """Return which rows of an odom / imu / accel batch the pipeline accepts.
+
+    Which rows of an odom / imu / accel batch the pipeline accepts (fields as `add_many`'s,
     one row per sample): every number finite and, for odometry, a quaternion that can be
-    normalised. The one rule of `add_many`, also used by the evaluator's freshness gate."""
+    normalised. The one rule of `add_many`, also used by the evaluator's freshness gate.
+    """
     ok = np.all(np.isfinite(np.concatenate(fields, 1)), axis=1)
     if kind == "odom":
         q = fields[0]
@@ -414,7 +459,8 @@ class StampScreen:
     when the clock follows it, or when `STAMP_CONFIRM` consecutive messages of the topic agree
     on it (each within the threshold of the previous one): then only the first two are lost.
     The first message of a topic has nothing to be compared with and is accepted. O(1) per
-    message."""
+    message.
+    """
 
     def __init__(self) -> None:
         self.last: dict[str, int] = {}
@@ -440,8 +486,10 @@ class StampScreen:
 
 
 def outlying_stamps(stamps: np.ndarray, record: np.ndarray, half: int = 4) -> np.ndarray:
-    """Offline stamp screen (the evaluator): which messages of one topic, in recording order,
-    carry a header stamp far outside their neighbours'.
+    """Screen stamps offline (the evaluator).
+
+    Which messages of one topic, in recording order, carry a header stamp far outside their
+    neighbours'.
 
     Message i is refused when its stamp differs by more than `MAX_STAMP_JUMP_NS` from the median
     stamp of the 2·half + 1 messages around it (itself included; fewer at the ends) *and* its
@@ -450,7 +498,8 @@ def outlying_stamps(stamps: np.ndarray, record: np.ndarray, half: int = 4) -> np
     are far apart but follow the record time is kept. An outlier run of up to `half` messages
     is refused; a change of time base that at least half + 1 later messages follow (a restart,
     a clock reset) is kept, since the centred median follows a step at once. Windows of fewer
-    than 3 messages refuse nothing. Work O(len · half), independent of the stamps' values."""
+    than 3 messages refuse nothing. Work O(len · half), independent of the stamps' values.
+    """
     t = np.asarray(stamps, np.int64)
     n = t.size
     out = np.zeros(n, bool)
@@ -482,9 +531,12 @@ def _finite(*arrays) -> bool:
 
 def ground_effect_rows(position: np.ndarray, q: np.ndarray | None, hub_position: np.ndarray,
                        ground_height: float, radius: float) -> np.ndarray:
-    """(R/4z)² per row (`inflow.ground_effect_strength`, vectorized): z = z_base + (R(q) h).z
+    """Return the ground-effect strength (R/4z)² per row.
+
+    (R/4z)² per row (`inflow.ground_effect_strength`, vectorized): z = z_base + (R(q) h).z
     − ground_height, the hub's height over flat ground, with h = `hub_position` (base frame)
-    rotated into the world by the odometry orientation q (level without one)."""
+    rotated into the world by the odometry orientation q (level without one).
+    """
     if q is None:
         hz = np.full(position.shape[0], hub_position[2])
     else:   # third row of the body -> world rotation matrix, dotted with h
@@ -509,23 +561,28 @@ class Pipeline:
         self.controls = Signal()       # θ0, A1s, B1s, θ̇0, Ȧ1s, Ḃ1s (last known values)
         self.rotor_speed = Signal()    # Ω
         self.drive_torque = Signal()   # Q_drive, the rotor joint effort (free rotor speed)
-        self._rate_flags = Signal()    # the has-rate flags after each controls sample (for input_rows)
-        self.control_rates = Signal()  # θ̇0, Ȧ1s, Ḃ1s at each controls sample: its slope is θ̈0, Ä1s, B̈1s
+        # the has-rate flags after each controls sample (for input_rows)
+        self._rate_flags = Signal()
+        # θ̇0, Ȧ1s, Ḃ1s at each controls sample: its slope is θ̈0, Ä1s, B̈1s
+        self.control_rates = Signal()
         self.wind = Signal()           # air velocity over the ground: world ENU (3) + body FLU (3)
         self.odom_frames: tuple[str, str] | None = None   # (header.frame_id, child_frame_id)
         self._wind_pending: list[tuple[int, np.ndarray, str]] = []   # frames not known yet
-        self.wind_last: tuple[str, np.ndarray] | None = None   # ("world" | "body", m/s) last accepted
+        # ("world" | "body", m/s) last accepted
+        self.wind_last: tuple[str, np.ndarray] | None = None
         self._control_state = np.zeros(6)
         self._control_has_rate = np.zeros(3, bool)
         self._build(self.params, restart=True)
         self.t_ns: int | None = None
-        self._ahead: tuple | None = None   # steps integrated ahead of the next instant (prepare_live)
+        # steps integrated ahead of the next instant (prepare_live)
+        self._ahead: tuple | None = None
 
     # -- parameters ---------------------------------------------------------------------
     def _build(self, p: dict, restart: bool) -> None:
         old = getattr(self, "rotor", None)
         self.rotor = Rotor(p)
-        self.frame = HubFrame(p["shaft_tilt_forward"], p["shaft_tilt_lateral"], p["rotation_direction"] == "cw")
+        self.frame = HubFrame(p["shaft_tilt_forward"], p["shaft_tilt_lateral"],
+                              p["rotation_direction"] == "cw")
         self.rotor.hub_offset = self.frame.polar(p["hub_position"])
         self.imu_position = np.asarray(p["imu_position"], float)
         for sg in self._signals():
@@ -554,8 +611,10 @@ class Pipeline:
 
     @property
     def y(self) -> np.ndarray:
-        """The rotor state vector (layout in `core.rotor`). Assigning it (e.g. a trimmed state)
-        replaces the equilibrium start."""
+        """Return the rotor state vector (layout in `core.rotor`).
+
+        Assigning it (e.g. a trimmed state) replaces the equilibrium start.
+        """
         return self._y
 
     @y.setter
@@ -563,17 +622,22 @@ class Pipeline:
         self._y = value
         self._settle = False
 
-    def _equilibrium(self, u_row: np.ndarray, azimuth: float, rotor_speed: float | None = None) -> np.ndarray:
-        """Blades at rest in the rotor frame at their equilibrium for these inputs (coning, mean
+    def _equilibrium(self, u_row: np.ndarray, azimuth: float,
+                     rotor_speed: float | None = None) -> np.ndarray:
+        """Return the equilibrium state for these inputs: the clean start and the reset state.
+
+        Blades at rest in the rotor frame at their equilibrium for these inputs (coning, mean
         lag, inflow; `Rotor.equilibrium_state`) — the clean start and the reset state. With the
-        free rotor speed, at Ω = rotor_speed (default: the `rotor_speed` parameter, the start)."""
+        free rotor speed, at Ω = rotor_speed (default: the `rotor_speed` parameter, the start).
+        """
         u = Rotor.inputs_from_vector(u_row)
         if self.rotor.free:
-            u.rotor_speed, u.rotor_accel = (self.params["rotor_speed"] if rotor_speed is None else rotor_speed), 0.0
+            u.rotor_speed, u.rotor_accel = (self.params["rotor_speed"] if rotor_speed is None
+                                            else rotor_speed), 0.0
         return self.rotor.equilibrium_state(u, azimuth=azimuth)
 
     def _prescribed_speed(self) -> float:
-        """The controls' Ω now (the U_OM column of `input_table`), else the parameter."""
+        """Return the controls' Ω now (the U_OM column of `input_table`), else the parameter."""
         if self.t_ns is not None:
             om = self.rotor_speed.sample(np.array([float(self.t_ns)]), self.t_ns)
             if om is not None:
@@ -581,8 +645,11 @@ class Pipeline:
         return float(self.params["rotor_speed"])
 
     def _step_speed(self, om: np.ndarray) -> np.ndarray:
-        """Ω that sets the step: the controls' Ω, or with the free rotor speed the nominal
-        `rotor_speed` (known in advance, so `advance_many` and `advance` take the same steps)."""
+        """Return the Ω that sets the step.
+
+        Ω that sets the step: the controls' Ω, or with the free rotor speed the nominal
+        `rotor_speed` (known in advance, so `advance_many` and `advance` take the same steps).
+        """
         return np.full_like(om, float(self.params["rotor_speed"])) if self.rotor.free else om
 
     def set_parameters(self, changes: Mapping[str, Any]) -> None:
@@ -603,11 +670,15 @@ class Pipeline:
 
     def add_odometry(self, t_ns: int, orientation, linear, angular, frame_id: str | None = None,
                      child_frame_id: str | None = None, position=None) -> bool:
-        """Odometry; `frame_id` / `child_frame_id` (the message's header.frame_id and
+        """Add an odometry sample; returns False when it is refused.
+
+        Odometry; `frame_id` / `child_frame_id` (the message's header.frame_id and
         child_frame_id, optional) are what a `wind` message's frame is resolved against.
         `position` (pose.pose.position, world ENU, m; optional) gives the hub height above
-        `ground_height` for the ground effect (DESIGN §8); a non-finite one is not kept."""
-        if not self._admit("odom", t_ns, _finite(orientation, linear, angular) and np.linalg.norm(orientation) >= 1e-9):
+        `ground_height` for the ground effect (DESIGN §8); a non-finite one is not kept.
+        """
+        if not self._admit("odom", t_ns, (_finite(orientation, linear, angular)
+                                          and np.linalg.norm(orientation) >= 1e-9)):
             return False
         self.odom_pose.add(t_ns, np.asarray(orientation, float))
         self.odom_twist.add(t_ns, np.concatenate([linear, angular]).astype(float))
@@ -618,7 +689,10 @@ class Pipeline:
         return True
 
     def set_odometry_frames(self, frame_id: str, child_frame_id: str) -> None:
-        """The odometry's frame ids (world, body): wind messages waiting for them are resolved."""
+        """Set the odometry's frame ids (world, body).
+
+        Wind messages waiting for them are resolved.
+        """
         frames = (str(frame_id), str(child_frame_id))
         if frames == self.odom_frames:
             return
@@ -628,12 +702,15 @@ class Pipeline:
             self._store_wind(t_ns, v, frame)
 
     def add_wind(self, t_ns: int, velocity, frame_id: str = "") -> bool:
-        """The air's velocity over the ground (m/s, DESIGN §8), in the frame `frame_id`: empty or
+        """Add a wind sample: the air's velocity over the ground in the frame `frame_id`.
+
+        The air's velocity over the ground (m/s, DESIGN §8), in the frame `frame_id`: empty or
         the odometry's header.frame_id is the world (ENU), rotated into the body with the
         odometry orientation at each instant; the odometry's child_frame_id is the body (FLU).
         Any other frame is refused (counted in `health.wind_refused_frame`). A non-finite value
         is dropped. Before any odometry frame ids are known, a message in a named frame waits
-        (up to `WIND_PENDING_MAX`) and is resolved when they come. Returns False if refused."""
+        (up to `WIND_PENDING_MAX`) and is resolved when they come. Returns False if refused.
+        """
         v = np.asarray(velocity, float).reshape(3)
         if not _finite(v):
             self.health.dropped["wind"] += 1
@@ -657,7 +734,8 @@ class Pipeline:
             self.health.wind_refused_frame += 1
             self.health.wind_last_refused = frame
             return False
-        self.wind.add(t_ns, np.concatenate([v, np.zeros(3)]) if world else np.concatenate([np.zeros(3), v]))
+        self.wind.add(t_ns, np.concatenate([v, np.zeros(3)]) if world
+                      else np.concatenate([np.zeros(3), v]))
         self.wind_last = ("world" if world else "body", v)
         return True
 
@@ -675,7 +753,9 @@ class Pipeline:
 
     def add_controls(self, t_ns: int, names: Sequence[str], positions: Sequence[float],
                      velocities: Sequence[float], efforts: Sequence[float] = ()) -> list[str]:
-        """Returns the joint names not recognised (ignored). A non-finite position, an infinite
+        """Add a controls sample (a JointState); return the joint names not recognised.
+
+        Returns the joint names not recognised (ignored). A non-finite position, an infinite
         velocity or fields of the wrong length drop the message; a NaN velocity means "not
         known" (DESIGN §4): that control's rate then comes from its positions, and a NaN `rotor`
         velocity leaves Ω as it was.
@@ -686,12 +766,13 @@ class Pipeline:
         3-point backward difference); the slope of that signal, interpolated like every input,
         is the control acceleration θ̈0, Ä1s, B̈1s (kernel `U_ACCS`). A joint absent from the
         message keeps its position, velocity, flag and rate. The `rotor` joint's effort, when
-        given and finite, is a sample of the drive torque (N·m; used by the free rotor speed)."""
+        given and finite, is a sample of the drive torque (N·m; used by the free rotor speed).
+        """
         pos = list(positions)
         vel = list(velocities)
         eff = list(efforts)
-        if (not _finite(pos) or not _no_inf(vel) or (vel and len(vel) != len(names)) or len(pos) not in (0, len(names))
-                or len(eff) not in (0, len(names))):
+        if (not _finite(pos) or not _no_inf(vel) or (vel and len(vel) != len(names))
+                or len(pos) not in (0, len(names)) or len(eff) not in (0, len(names))):
             self.health.dropped["controls"] += 1
             return []
         self._maybe_rewind(t_ns)
@@ -728,9 +809,12 @@ class Pipeline:
         return unknown
 
     def add(self, kind: str, t_ns: int, payload: tuple) -> tuple[bool, list[str]]:
-        """Feed one message by kind ('odom', 'imu', 'accel', 'controls', 'wind') with the fields
-        of the matching add_* method (odom: 3 fields, or 5 with the frame ids); returns (accepted, unknown joint names). Node and evaluator both
-        feed the pipeline through here."""
+        """Feed one message by kind; return (accepted, unknown joint names).
+
+        Feed one message by kind ('odom', 'imu', 'accel', 'controls', 'wind') with the fields
+        of the matching add_* method (odom: 3 fields, or 5 with the frame ids); returns
+        (accepted, unknown joint names). Node and evaluator both feed the pipeline through here.
+        """
         if kind == "odom":
             return self.add_odometry(t_ns, *payload), []
         if kind == "imu":
@@ -745,16 +829,20 @@ class Pipeline:
 
     def add_many(self, kind: str, stamps: np.ndarray, *fields: np.ndarray, frame_id=None,
                  child_frame_id: str | None = None, position: np.ndarray | None = None) -> int:
-        """`add_odometry` / `add_imu` / `add_accel` / `add_wind` for many samples at once (kind
+        """Add many odometry, IMU, accel or wind samples at once; return the number refused.
+
+        `add_odometry` / `add_imu` / `add_accel` / `add_wind` for many samples at once (kind
         "odom", "imu", "accel", "wind"; fields as those methods' arguments, one row per sample),
         sorted by stamp with ties in arrival order. The same result as adding them one by one;
         returns the number refused. Odometry takes the batch's frame ids (`frame_id`,
         `child_frame_id`: one string each, as all its messages carry; optional); wind takes
         `frame_id` as one string for the batch or one per sample (default "": world). Odometry
-        takes an optional `position` array (N, 3), as `add_odometry`'s."""
+        takes an optional `position` array (N, 3), as `add_odometry`'s.
+        """
         t = np.asarray(stamps, np.int64)
         if kind == "wind":
-            frames = [frame_id or ""] * t.size if frame_id is None or isinstance(frame_id, str) else list(frame_id)
+            frames = ([frame_id or ""] * t.size if frame_id is None or isinstance(frame_id, str)
+                      else list(frame_id))
             vel = np.asarray(fields[0], float).reshape(t.size, 3)
             return sum(not self.add_wind(int(ti), vel[j], frames[j]) for j, ti in enumerate(t))
         if t.size == 0:
@@ -765,7 +853,8 @@ class Pipeline:
                 self.set_odometry_frames(frame_id, child_frame_id or "")
             return refused
         fields = tuple(np.asarray(f, float).reshape(t.size, -1) for f in fields)
-        pos = None if position is None or kind != "odom" else np.asarray(position, float).reshape(t.size, 3)
+        pos = (None if position is None or kind != "odom"
+               else np.asarray(position, float).reshape(t.size, 3))
         if kind == "odom":
             targets = (self.odom_pose, self.odom_twist)
         else:
@@ -800,14 +889,18 @@ class Pipeline:
         return refused
 
     def add_controls_many(self, stamps: np.ndarray, payloads: Sequence[tuple]) -> int:
-        """`add_controls` for many messages (payload = (names, positions, velocities)) in stamp
+        """Add many controls messages at once; return the number refused.
+
+        `add_controls` for many messages (payload = (names, positions, velocities)) in stamp
         order: the same result as one by one; returns the number refused. Runs of messages with
         the same joint names and field lengths are done with numpy; anything unusual (unsorted or
-        repeated stamps, a rewind, bounded buffers) goes one by one."""
+        repeated stamps, a rewind, bounded buffers) goes one by one.
+        """
         t = np.asarray(stamps, np.int64)
         if t.size == 0:
             return 0
-        sigs = (self.controls, self._rate_flags, self.rotor_speed, self.control_rates, self.drive_torque)
+        sigs = (self.controls, self._rate_flags, self.rotor_speed, self.control_rates,
+                self.drive_torque)
         if (np.any(t[1:] <= t[:-1]) or any(sg.capacity is not None for sg in sigs)
                 or any(len(pl) > 3 and len(pl[3]) for pl in payloads)   # efforts: one by one
                 or any(sg.stamps and int(t[0]) <= sg.stamps[-1] for sg in sigs)
@@ -822,14 +915,16 @@ class Pipeline:
             names, pos, vel = payloads[a][:3]   # a 4th field (efforts) is empty here
             shape = (len(pos), len(vel))
             b = a + 1
-            while b < n and (len(payloads[b][1]), len(payloads[b][2])) == shape and payloads[b][0] == names:
+            while (b < n and (len(payloads[b][1]), len(payloads[b][2])) == shape
+                   and payloads[b][0] == names):
                 b += 1
             refused += self._controls_run(t[a:b], list(names), payloads[a:b], *shape)
             a = b
         return refused
 
-    def _controls_run(self, t: np.ndarray, names: list[str], payloads: Sequence[tuple], n_pos: int, n_vel: int) -> int:
-        """Messages with the same names and field lengths (add_controls_many)."""
+    def _controls_run(self, t: np.ndarray, names: list[str], payloads: Sequence[tuple],
+                      n_pos: int, n_vel: int) -> int:
+        """Add messages with the same names and field lengths (add_controls_many)."""
         K, m = t.size, len(names)
         if (n_vel and n_vel != m) or n_pos not in (0, m):
             self.health.dropped["controls"] += K
@@ -861,11 +956,13 @@ class Pipeline:
             flags[:, i] = known[:, entries[-1]] if n_vel else False
             # the held velocity: forward-filled from the rows that gave one
             last = np.maximum.accumulate(np.where(got, np.arange(K), -1))
-            state[:, 3 + i] = np.where(last >= 0, val[np.maximum(last, 0)], self._control_state[3 + i])
+            state[:, 3 + i] = np.where(last >= 0, val[np.maximum(last, 0)],
+                                       self._control_state[3 + i])
         omega_ok = known[:, rotor] if n_vel and rotor is not None else np.zeros(K, bool)
         held_t, held_v = self.controls.stamps[-2:], [v[:3] for v in self.controls.values[-2:]]
         derived = position_rates(np.array(held_t + t.tolist(), np.int64),
-                                 np.concatenate([np.array(held_v).reshape(-1, 3), state[:, :3]]))[len(held_t):]
+                                 np.concatenate([np.array(held_v).reshape(-1, 3),
+                                                 state[:, :3]]))[len(held_t):]
         rv = self.control_rates.values
         rate = np.tile(rv[-1] if rv else np.zeros(3), (K, 1))
         for i in {i for _, i in controls}:
@@ -880,7 +977,10 @@ class Pipeline:
         return refused
 
     def hold_inputs(self) -> None:
-        """Let the input buffers grow (inputs fed ahead of `advance_many`); `trim_inputs` bounds them."""
+        """Let the input buffers grow (inputs fed ahead of `advance_many`).
+
+        `trim_inputs` bounds them.
+        """
         for sg in self._signals():
             sg.capacity = None
 
@@ -891,9 +991,12 @@ class Pipeline:
                 sg.trim(self.t_ns)
 
     def resume_at(self, t_ns: int) -> None:
-        """Continue from t_ns without integrating up to it: a span without fresh inputs was
+        """Continue from t_ns without integrating up to it.
+
+        Continue from t_ns without integrating up to it: a span without fresh inputs was
         skipped (the evaluator). The blade state is held and the inputs are kept, exactly as
-        `advance` treats a gap longer than `MAX_CATCHUP` (without counting a time jump)."""
+        `advance` treats a gap longer than `MAX_CATCHUP` (without counting a time jump).
+        """
         if self.t_ns is not None and int(t_ns) > self.t_ns:
             self.t_ns = int(t_ns)
 
@@ -902,12 +1005,15 @@ class Pipeline:
             self.restart_time()
 
     def _signals(self) -> tuple[Signal, ...]:
-        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed, self._rate_flags,
-                self.control_rates, self.wind, self.drive_torque,
-                self.odom_position)
+        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls,
+                self.rotor_speed, self._rate_flags, self.control_rates, self.wind,
+                self.drive_torque, self.odom_position)
 
     def restart_time(self) -> None:
-        """A new time base (bag restarted, clock reset): forget inputs, keep the blade states."""
+        """Start a new time base (bag restarted, clock reset).
+
+        Forget inputs, keep the blade states.
+        """
         for s in self._signals():
             s.clear()
         self._wind_pending.clear()
@@ -918,25 +1024,32 @@ class Pipeline:
     def input_table(self, times_ns: np.ndarray, limit_ns: int) -> np.ndarray:
         """Kernel input rows (`kernel.U_*`, hub-body axes, mirrored for cw) at the given times."""
         times = np.asarray(times_ns, float)
-        return self._assemble(times.size, self.odom_pose.sample(times, limit_ns), self.odom_twist.sample(times, limit_ns),
+        return self._assemble(times.size, self.odom_pose.sample(times, limit_ns),
+                              self.odom_twist.sample(times, limit_ns),
                               self.imu.sample(times, limit_ns), self.accel.sample(times, limit_ns),
-                              self.controls.sample(times, limit_ns), self.rotor_speed.sample(times, limit_ns),
-                              self._control_has_rate[None, :], self.control_rates.sample(times, limit_ns),
-                              self.wind.sample(times, limit_ns), self.drive_torque.sample(times, limit_ns),
+                              self.controls.sample(times, limit_ns),
+                              self.rotor_speed.sample(times, limit_ns),
+                              self._control_has_rate[None, :],
+                              self.control_rates.sample(times, limit_ns),
+                              self.wind.sample(times, limit_ns),
+                              self.drive_torque.sample(times, limit_ns),
                               self.odom_position.sample(times, limit_ns))
 
     def input_rows(self, times_ns: np.ndarray, limits_ns: np.ndarray) -> np.ndarray:
-        """`input_table` with a causal limit per row: row r equals
+        """Return kernel input rows like `input_table`, with a causal limit per row.
+
+        `input_table` with a causal limit per row: row r equals
         `input_table(times_ns[r:r+1], limits_ns[r])[0]` for inputs fed in stamp order (the
         controls' has-rate flags are those after the last controls sample <= limits_ns[r]).
-        Limits must be non-decreasing."""
+        Limits must be non-decreasing.
+        """
         times = np.asarray(times_ns, float)
         limits = np.asarray(limits_ns, np.int64)
-        sigs = (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed, self._rate_flags,
-                self.control_rates, self.wind, self.drive_torque,
-                self.odom_position)
+        sigs = (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls,
+                self.rotor_speed, self._rate_flags, self.control_rates, self.wind,
+                self.drive_torque, self.odom_position)
         res = [sg.sample_rows(times, limits) for sg in sigs]
-        present = np.stack([r[2] > 0 for r in res], 1)       # (K, signals), monotone along the rows
+        present = np.stack([r[2] > 0 for r in res], 1)   # (K, signals), monotone along the rows
         flags_row = res[6][0] > 0.5                            # (K, 3)
         U = np.empty((times.size, kernel.NU))
         change = np.flatnonzero(np.any(present[1:] != present[:-1], axis=1)) + 1
@@ -946,8 +1059,8 @@ class Pipeline:
             U[a:b] = self._assemble(b - a, *got[:6], has_rate, *got[7:])
         return U
 
-    def _assemble(self, K: int, pose, twist, imu, acc, ctl, om, has_rate, ctl_rates=None, wind=None,
-                  torque=None, position=None) -> np.ndarray:
+    def _assemble(self, K: int, pose, twist, imu, acc, ctl, om, has_rate, ctl_rates=None,
+                  wind=None, torque=None, position=None) -> np.ndarray:
         p = self.params
         F = self.frame
         zeros = np.zeros((K, 3))
@@ -955,7 +1068,8 @@ class Pipeline:
         if pose is not None:  # gravity in the base frame: g_base = R^T (0, 0, −g), third row of R
             q = pose[0] / np.linalg.norm(pose[0], axis=1, keepdims=True)
             x, y, z, w = q.T
-            g_base = -p["gravity"] * np.stack((2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)), -1)
+            g_base = -p["gravity"] * np.stack((2 * (x * z - y * w), 2 * (y * z + x * w),
+                                               1 - 2 * (x * x + y * y)), -1)
         else:
             g_base = np.tile([0.0, 0.0, -p["gravity"]], (K, 1))
         v = twist[0][:, :3] if twist is not None else zeros
@@ -991,7 +1105,8 @@ class Pipeline:
         if torque is not None:   # positive in the sense of rotation, either direction (no mirror)
             U[:, kernel.U_QDRIVE] = torque[0][:, 0]
         lat = -1.0 if F.clockwise else 1.0
-        U[:, kernel.U_TH0], U[:, kernel.U_A1S], U[:, kernel.U_B1S] = cs[:, 0], lat * cs[:, 1], cs[:, 2]
+        U[:, kernel.U_TH0], U[:, kernel.U_A1S], U[:, kernel.U_B1S] = (cs[:, 0], lat * cs[:, 1],
+                                                                      cs[:, 2])
         U[:, kernel.U_RATES] = rates[:, 0]
         U[:, kernel.U_RATES + 1] = lat * rates[:, 1]
         U[:, kernel.U_RATES + 2] = rates[:, 2]
@@ -1009,19 +1124,21 @@ class Pipeline:
         else:
             w_world, w_body = np.asarray(p["wind_velocity"], float)[None, :], None
         if np.any(w_world) or w_body is not None:
-            w = world_to_body_rows(q, np.broadcast_to(w_world, (K, 3))) if q is not None else np.broadcast_to(w_world, (K, 3))
+            w = (world_to_body_rows(q, np.broadcast_to(w_world, (K, 3))) if q is not None
+                 else np.broadcast_to(w_world, (K, 3)))
             if w_body is not None:
                 w = w + w_body
             U[:, kernel.U_WIND:kernel.U_WIND + 3] = F.polar_rows(w)
         if p["ground_effect_model"] == "cheeseman_bennett" and position is not None:
-            U[:, kernel.U_GE] = ground_effect_rows(position[0], q, np.asarray(p["hub_position"], float),
+            U[:, kernel.U_GE] = ground_effect_rows(position[0], q,
+                                                   np.asarray(p["hub_position"], float),
                                                    p["ground_height"], p["radius"])
         return U
 
     def input_ages(self, t_ns: int) -> dict[str, float | None]:
         out = {}
-        for name, sig in (("odom", self.odom_twist), ("imu", self.imu), ("controls", self.controls), ("accel", self.accel),
-                          ("wind", self.wind)):
+        for name, sig in (("odom", self.odom_twist), ("imu", self.imu),
+                          ("controls", self.controls), ("accel", self.accel), ("wind", self.wind)):
             last = sig.latest_stamp(t_ns)
             out[name] = None if last is None else (t_ns - last) / NS
         return out
@@ -1040,10 +1157,12 @@ class Pipeline:
         rotor = self.rotor
         t0 = self.t_ns
         if self._settle:
-            self.y = self._equilibrium(self.input_table(np.array([t0]), t_ns)[0], float(self.y[4 * rotor.N]))
+            self.y = self._equilibrium(self.input_table(np.array([t0]), t_ns)[0],
+                                       float(self.y[4 * rotor.N]))
         if t_ns > t0:
             om = self.rotor_speed.sample(np.array([t0]), t_ns)   # the U_OM column of input_table
-            om0 = self._step_speed(np.array([om[0][0, 0] if om is not None else self.params["rotor_speed"]]))[0]
+            om0 = self._step_speed(np.array([om[0][0, 0] if om is not None
+                                             else self.params["rotor_speed"]]))[0]
             span = (t_ns - t0) / NS
             n = max(1, math.ceil(span / rotor.time_step(om0) - 1e-9))
             dt = span / n
@@ -1077,8 +1196,10 @@ class Pipeline:
             return OutputBlock.of(self, [self.advance(t) for t in ts])
         t_end = np.array(ts, np.int64)
         t_beg = np.r_[np.int64(self.t_ns), t_end[:-1]]
-        om_val, _, om_cnt = self.rotor_speed.sample_rows(t_beg, t_end)   # the U_OM column of input_table
-        om0 = self._step_speed(np.where(om_cnt > 0, om_val[:, 0], float(self.params["rotor_speed"])))
+        # the U_OM column of input_table
+        om_val, _, om_cnt = self.rotor_speed.sample_rows(t_beg, t_end)
+        om0 = self._step_speed(np.where(om_cnt > 0, om_val[:, 0],
+                                        float(self.params["rotor_speed"])))
         step = self.params["azimuth_step"]
         aom = np.abs(om0)
         dtmax = np.where(aom > step / 0.005, step / np.where(aom > 0, aom, 1.0), 0.005)
@@ -1092,16 +1213,19 @@ class Pipeline:
         times = t_beg.astype(float)[seg] + j.astype(float) * ((0.5 * dt) * NS)[seg]
         times[offs[1:] - 1] = t_end.astype(float)
         U = self.input_rows(times, t_end[seg])
-        Y, OUT, PITCH, codes = kernel.integrate_block(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
-                                                      np.ascontiguousarray(self.y, float), dt, n, offs, U,
-                                                      float(self.params["inflow_ratio"]), MAX_ANGLE, MAX_RATE)
+        Y, OUT, PITCH, codes = kernel.integrate_block(rotor._icfg, rotor._cfg, rotor._elem,
+                                                      *rotor._table,
+                                                      np.ascontiguousarray(self.y, float), dt, n,
+                                                      offs, U, float(self.params["inflow_ratio"]),
+                                                      MAX_ANGLE, MAX_RATE)
         bad = np.flatnonzero(codes > 0)
         if bad.size:
             # A reset inside the block: keep the intervals before it and redo the rest one by
             # one, so that the reset state is `advance`'s (the equilibrium at that instant).
             k = int(bad[0])
             self.health.steps += int(n[:k].sum())
-            head = OutputBlock.from_arrays(self, t_end[:k], Y[:k], OUT[:k], PITCH[:k], U[offs[1:k + 1] - 1])
+            head = OutputBlock.from_arrays(self, t_end[:k], Y[:k], OUT[:k], PITCH[:k],
+                                           U[offs[1:k + 1] - 1])
             if k:
                 self.y, self.t_ns = Y[k - 1].copy(), ts[k - 1]
             outs = [head.output(j) for j in range(k)] + [self.advance(t) for t in ts[k:]]
@@ -1113,13 +1237,17 @@ class Pipeline:
 
     # -- the live step (the node) ------------------------------------------------------------
     def _live_signals(self) -> tuple[Signal, ...]:
-        """The input signals in the order `core.live.S_*`."""
-        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls, self.rotor_speed,
-                self.control_rates, self.wind, self.drive_torque, self.odom_position)
+        """Return the input signals in the order `core.live.S_*`."""
+        return (self.odom_pose, self.odom_twist, self.imu, self.accel, self.controls,
+                self.rotor_speed, self.control_rates, self.wind, self.drive_torque,
+                self.odom_position)
 
     def _live_config(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
-        """(acfg, maxlen, hold, joint names) of `core.live.step` for the current parameters,
-        rebuilt when the parameters, the frame or the rotor object change."""
+        """Return the configuration of `core.live.step` for the current parameters, cached.
+
+        (acfg, maxlen, hold, joint names) of `core.live.step` for the current parameters,
+        rebuilt when the parameters, the frame or the rotor object change.
+        """
         key = (self.params, self.frame, self.rotor)
         cached = getattr(self, "_live_cache", None)
         if cached is not None and all(a is b for a, b in zip(key, cached[0])):
@@ -1134,31 +1262,37 @@ class Pipeline:
         a[live.A_WIND:live.A_WIND + 3] = p["wind_velocity"]
         a[live.A_GE] = 1.0 if p["ground_effect_model"] == "cheeseman_bennett" else 0.0
         a[live.A_HUB:live.A_HUB + 3] = p["hub_position"]
-        a[live.A_GROUND], a[live.A_RADIUS], a[live.A_GMIN] = p["ground_height"], p["radius"], inflow.GROUND_MIN_HEIGHT
+        a[live.A_GROUND], a[live.A_RADIUS], a[live.A_GMIN] = (p["ground_height"], p["radius"],
+                                                              inflow.GROUND_MIN_HEIGHT)
         a[live.A_STEP], a[live.A_FREE] = p["azimuth_step"], 1.0 if self.rotor.free else 0.0
         a[live.A_MAX_ANGLE], a[live.A_MAX_RATE] = MAX_ANGLE, MAX_RATE
         polar = F.M @ F.T                                   # HubFrame.polar_rows
         a[live.A_POLAR:live.A_POLAR + 9] = polar.ravel()
         a[live.A_AXIAL:live.A_AXIAL + 9] = (-polar if F.clockwise else F.T).ravel()   # axial_rows
         a[live.A_FOUT:live.A_FOUT + 9] = (FLU_TO_FRD @ F.M).ravel()   # OutputBlock.from_arrays
-        a[live.A_MOUT:live.A_MOUT + 9] = (FLU_TO_FRD @ (-F.M if F.clockwise else np.eye(3))).ravel()
+        a[live.A_MOUT:live.A_MOUT + 9] = (FLU_TO_FRD
+                                          @ (-F.M if F.clockwise else np.eye(3))).ravel()
         sigs = self._live_signals()
-        config = (a, np.array([sg.maxlen for sg in sigs], np.int64), np.array([float(sg.hold_ns) for sg in sigs]),
-                  _joint_names(self.rotor.N))
+        config = (a, np.array([sg.maxlen for sg in sigs], np.int64),
+                  np.array([float(sg.hold_ns) for sg in sigs]), _joint_names(self.rotor.N))
         self._live_cache = (key, config)
         return config
 
     def _unpack(self, t_ns: int, P: np.ndarray, names: list[str]) -> Output:
-        """The `Output` whose arrays are views of the packed vector P (`core.live.P_*`)."""
+        """Return the `Output` whose arrays are views of the packed vector P (`core.live.P_*`)."""
         j = len(names)
-        return Output(stamp_ns=t_ns, force=P[live.P_FORCE:live.P_FORCE + 3], moment=P[live.P_MOMENT:live.P_MOMENT + 3],
-                      names=list(names), positions=P[live.P_JOINTS:live.P_JOINTS + j],
-                      velocities=P[live.P_JOINTS + j:live.P_JOINTS + 2 * j], thrust=float(P[live.P_THRUST]),
-                      torque=float(P[live.P_TORQUE]), power=float(P[live.P_POWER]),
-                      inflow=P[live.P_INFLOW:live.P_INFLOW + 3], coning=float(P[live.P_CONING]), packed=P)
+        return Output(stamp_ns=t_ns, force=P[live.P_FORCE:live.P_FORCE + 3],
+                      moment=P[live.P_MOMENT:live.P_MOMENT + 3], names=list(names),
+                      positions=P[live.P_JOINTS:live.P_JOINTS + j],
+                      velocities=P[live.P_JOINTS + j:live.P_JOINTS + 2 * j],
+                      thrust=float(P[live.P_THRUST]), torque=float(P[live.P_TORQUE]),
+                      power=float(P[live.P_POWER]), inflow=P[live.P_INFLOW:live.P_INFLOW + 3],
+                      coning=float(P[live.P_CONING]), packed=P)
 
     def prepare_live(self, t_ns: int) -> None:
-        """Integrate toward the coming output instant t_ns as far as the held inputs already fix
+        """Integrate toward the coming output instant t_ns as far as the held inputs fix it.
+
+        Integrate toward the coming output instant t_ns as far as the held inputs already fix
         the input rows (the node calls this after each input message that does not complete the
         instant), so that `advance_live(t_ns)` has only the last steps left when the completing
         message comes: the same steps and the same numbers, less work after that message.
@@ -1168,16 +1302,19 @@ class Pipeline:
         all held; they stay valid while every signal receives only samples stamped after H, and
         only signals whose newest sample was at or after H receive any (`_ahead_valid`). Anything
         else (a late or first sample, a rewind, new parameters, a changed state, other has-rate
-        flags) discards the work, and `advance_live` does every step as without it."""
+        flags) discards the work, and `advance_live` does every step as without it.
+        """
         t0, rotor = self.t_ns, self.rotor
-        if not rotor.use_kernel or self._settle or t0 is None or not 0 < t_ns - t0 <= MAX_CATCHUP_NS:
+        if (not rotor.use_kernel or self._settle or t0 is None
+                or not 0 < t_ns - t0 <= MAX_CATCHUP_NS):
             return
         sigs = self._live_signals()
         horizon = None
         for sg in sigs:
             st = sg.stamps
             if st:
-                t_new = st[-1] if st[-1] <= t_ns else st[bisect.bisect_right(st, t_ns) - 1] if st[0] <= t_ns else -1
+                t_new = (st[-1] if st[-1] <= t_ns
+                         else st[bisect.bisect_right(st, t_ns) - 1] if st[0] <= t_ns else -1)
                 if t_new >= t0 and (horizon is None or t_new < horizon):
                     horizon = t_new
         a = self._ahead
@@ -1197,8 +1334,9 @@ class Pipeline:
             y, m0 = np.ascontiguousarray(self._y, float), 0
         acfg, maxlen, hold, _ = self._live_config()
         ST, VA = zip(*[sg.held() for sg in sigs])
-        y, _, n, m1, _, _ = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, t0, t_ns, ST, VA,
-                                      maxlen, hold, self._control_has_rate, acfg, m0, horizon)
+        y, _, n, m1, _, _ = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, t0,
+                                      t_ns, ST, VA, maxlen, hold, self._control_has_rate, acfg,
+                                      m0, horizon)
         for sg in sigs:
             sg.changed_from, sg.appended = math.inf, 0
         # (instant, state it started from, state after m1 steps, m1, horizon, newest per signal,
@@ -1215,16 +1353,20 @@ class Pipeline:
             return False
         for sg, t_new, free in zip(self._live_signals(), newest, room):
             changed = sg.changed_from
-            if changed != math.inf and (changed <= horizon or t_new < horizon or sg.appended > free):
+            if changed != math.inf and (changed <= horizon or t_new < horizon
+                                        or sg.appended > free):
                 return False
         return True
 
     def advance_live(self, t_ns: int) -> Output:
-        """`advance(t_ns)` with the input rows, the integration and the output in one compiled
+        """Advance to t_ns in one compiled call: the node's path, the numbers of `advance`.
+
+        `advance(t_ns)` with the input rows, the integration and the output in one compiled
         call (`core.live.step`): the node's path, the same numbers (test_live_step.py). The
         returned `Output` carries `packed`. Falls back on `advance` (and packs its output) for
         its special cases: the first instant, a rewind or a gap, the equilibrium start, no
-        compiled kernel, a state reset."""
+        compiled kernel, a state reset.
+        """
         t_ns = int(t_ns)
         t0 = self.t_ns
         rotor = self.rotor
@@ -1239,8 +1381,9 @@ class Pipeline:
         else:
             y, m0 = np.ascontiguousarray(self._y, float), 0
         ST, VA = zip(*[sg.held() for sg in self._live_signals()])
-        y, code, n, _, u_row, P = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table, y, t0, t_ns, ST,
-                                            VA, maxlen, hold, self._control_has_rate, acfg, m0, -1)
+        y, code, n, _, u_row, P = live.step(rotor._icfg, rotor._cfg, rotor._elem, *rotor._table,
+                                            y, t0, t_ns, ST, VA, maxlen, hold,
+                                            self._control_has_rate, acfg, m0, -1)
         self.health.steps += n
         self.t_ns = t_ns
         if code:
@@ -1274,8 +1417,11 @@ class Pipeline:
         return self._equilibrium(u_row, float(y[4 * N]) if np.isfinite(y[4 * N]) else 0.0, om)
 
     def _output(self, t_ns: int, u_row: np.ndarray) -> Output:
-        """The output at t_ns: loads from the kernel (or the numpy path), laid out as one row of
-        `OutputBlock.from_arrays`, so single and block outputs are built by the same code."""
+        """Build the output at t_ns.
+
+        The output at t_ns: loads from the kernel (or the numpy path), laid out as one row of
+        `OutputBlock.from_arrays`, so single and block outputs are built by the same code.
+        """
         rotor = self.rotor
         if rotor.use_kernel:
             _, out, pitch = rotor.fast_evaluate(self.y, u_row)
@@ -1284,8 +1430,9 @@ class Pipeline:
             ev = rotor.evaluate(self.y, u)
             loads = rotor.hub_loads(self.y, u, ev)
             out = np.zeros(kernel.NO)
-            out[kernel.O_F:kernel.O_F + 3], out[kernel.O_M:kernel.O_M + 3] = loads.force, loads.moment
+            out[kernel.O_F:kernel.O_F + 3], out[kernel.O_M:kernel.O_M + 3] = (loads.force,
+                                                                              loads.moment)
             pitch = np.stack([ev.pitch, ev.pitch_rate])
-        block = OutputBlock.from_arrays(self, np.array([t_ns], np.int64), self.y[None, :], out[None, :],
-                                        pitch[None, :, :], u_row[None, :])
+        block = OutputBlock.from_arrays(self, np.array([t_ns], np.int64), self.y[None, :],
+                                        out[None, :], pitch[None, :, :], u_row[None, :])
         return block.output(0)
