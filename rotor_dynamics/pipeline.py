@@ -728,6 +728,43 @@ class Pipeline:
             return True
         return self._store_wind(int(t_ns), v, frame)
 
+    def _add_wind_many(self, t: np.ndarray, vel: np.ndarray, frames: list[str]) -> int | None:
+        """Add a batch of wind samples with numpy; return the number refused.
+
+        The same result as `add_wind` one by one, for the usual batch: stamps strictly
+        increasing, after the held wind, no time restart, no wind waiting for the odometry's
+        frame ids and unbounded buffers (`hold_inputs`). Anything else returns None (the caller
+        adds them one by one).
+        """
+        held = self.wind.stamps
+        if (not t.size or self.wind.capacity is not None or self._wind_pending
+                or np.any(t[1:] <= t[:-1]) or (held and int(t[0]) <= held[-1])
+                or (self.t_ns is not None and int(t[0]) < self.t_ns - MAX_CATCHUP_NS)
+                or (self.odom_frames is None and any(frames))):
+            return None
+        finite = np.all(np.isfinite(vel), axis=1)
+        names = np.asarray(frames, dtype=object)
+        world = names == ""
+        body = np.zeros(t.size, bool)
+        if self.odom_frames is not None:
+            world |= names == self.odom_frames[0]
+            body = ~world & (names == self.odom_frames[1])
+        refused = finite & ~world & ~body
+        self.health.dropped["wind"] += int(t.size - np.count_nonzero(finite))
+        if refused.any():
+            self.health.wind_refused_frame += int(np.count_nonzero(refused))
+            self.health.wind_last_refused = str(names[np.flatnonzero(refused)[-1]])
+        keep = finite & (world | body)
+        if keep.any():
+            rows = np.zeros((int(np.count_nonzero(keep)), 6))
+            w, b = world[keep], body[keep]
+            rows[w, :3] = vel[keep][w]
+            rows[b, 3:] = vel[keep][b]
+            self.wind.extend(t[keep], rows)
+            last = int(np.flatnonzero(keep)[-1])
+            self.wind_last = ("world" if world[last] else "body", vel[last].copy())
+        return int(t.size - np.count_nonzero(keep))
+
     def _store_wind(self, t_ns: int, v: np.ndarray, frame: str) -> bool:
         world = not frame or frame == self.odom_frames[0]
         if not world and frame != self.odom_frames[1]:
@@ -844,6 +881,9 @@ class Pipeline:
             frames = ([frame_id or ""] * t.size if frame_id is None or isinstance(frame_id, str)
                       else list(frame_id))
             vel = np.asarray(fields[0], float).reshape(t.size, 3)
+            fast = self._add_wind_many(t, vel, frames)
+            if fast is not None:
+                return fast
             return sum(not self.add_wind(int(ti), vel[j], frames[j]) for j, ti in enumerate(t))
         if t.size == 0:
             return 0

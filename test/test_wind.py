@@ -249,6 +249,36 @@ def test_batched_wind_and_odometry_frames_equal_one_by_one():
     assert refused_a >= 1 and refused_b >= 1
 
 
+def test_batched_wind_with_known_frames_equals_one_by_one(monkeypatch):
+    """Check that a wind batch with known odometry frames equals `add_wind` one by one.
+
+    The odometry frame ids are known first, as the evaluator sets them. The rule is
+    `add_wind`'s: NaN dropped, empty or header frame = world, child frame = body, any other
+    frame refused and named; the batch must take the numpy path (add_wind unused).
+    """
+    rng = np.random.default_rng(5)
+    n = 60
+    t = np.arange(n, dtype=np.int64) * (NS // 50) + 3 * NS
+    wind = rng.normal(size=(n, 3)) * 5
+    wind[[4, 33], [0, 2]] = math.nan
+    frames = [("odom", "base_link", "", "map", "odom")[k % 5] for k in range(n)]
+    a, b = Pipeline(PARAMS), Pipeline(PARAMS)
+    for pl in (a, b):
+        pl.hold_inputs()
+        pl.set_odometry_frames("odom", "base_link")
+    refused_a = sum(not a.add_wind(int(ti), wind[j], frames[j]) for j, ti in enumerate(t))
+    monkeypatch.setattr(b, "add_wind", None)   # the batch must not fall back
+    refused_b = b.add_many("wind", t, wind, frame_id=frames)
+    # 12 "map" rows, one of them (33) NaN: dropped as NaN first, not counted as a refused frame
+    assert refused_a == refused_b == 2 + 11
+    assert a.health.wind_refused_frame == b.health.wind_refused_frame == 11
+    assert a.health.wind_last_refused == b.health.wind_last_refused == "map"
+    assert a.health.dropped == b.health.dropped and a.health.dropped["wind"] == 2
+    assert a.wind.stamps == b.wind.stamps
+    assert np.array_equal(np.array(a.wind.values), np.array(b.wind.values))
+    assert a.wind_last[0] == b.wind_last[0] and np.array_equal(a.wind_last[1], b.wind_last[1])
+
+
 def test_a_late_wind_message_is_inserted_without_restarting_the_time_base():
     """Check that a late wind message is inserted without restarting the time base.
 
