@@ -130,13 +130,16 @@ def _flight_row(axes, t: np.ndarray, rotor_speed: np.ndarray, flight: dict) -> N
     ax.set_xlabel("time [s]")
     ax.set_title("flight")
     ax = axes[1]
-    ax.plot(t, flight["z_over_r"], lw=1.2, color="C0", label="hub height z/R")
-    ax.set_yscale("log")
-    from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
+    zr = np.asarray(flight["z_over_r"], float)
+    ax.plot(t, zr, lw=1.2, color="C0", label="hub height z/R")
+    fin = zr[np.isfinite(zr) & (zr > 0)]
+    if fin.size and fin.max() > 3.0 * fin.min():   # a take-off or landing: log, to see z ~ R
+        ax.set_yscale("log")
+        from matplotlib.ticker import FixedLocator, NullFormatter, ScalarFormatter
 
-    ax.yaxis.set_major_locator(FixedLocator([0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500]))
-    ax.yaxis.set_major_formatter(ScalarFormatter())
-    ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.yaxis.set_major_locator(FixedLocator([0.5, 1, 2, 5, 10, 20, 50, 100, 200, 500]))
+        ax.yaxis.set_major_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set_ylabel("hub height over the ground z/R")
     ax.set_xlabel("time [s]")
     twin = ax.twinx()
