@@ -984,6 +984,25 @@ def integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dt, n, U):
 
 
 @_njit
+def state_code(y, N, max_angle, max_rate):
+    """Return the state check of `Pipeline._checked` as a code.
+
+    0 sound, 1 non-finite, 2 an angle beyond max_angle, 3 a rate beyond max_rate (the first
+    that applies).
+    """
+    for i in range(y.size):
+        if not math.isfinite(y[i]):
+            return 1
+    for i in range(2 * N):
+        if abs(y[i]) > max_angle:
+            return 2
+    for i in range(2 * N, 4 * N):
+        if abs(y[i]) > max_rate:
+            return 3
+    return 0
+
+
+@_njit
 def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, offs, U,
                     inflow_ratio, max_angle, max_rate):
     """Integrate many output intervals in one call (`Pipeline.advance_many`).
@@ -1006,18 +1025,7 @@ def integrate_block(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts, ns, of
     for b in range(B):
         y = integrate(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, dts[b], ns[b],
                       U[offs[b]:offs[b + 1]])
-        code = 0
-        for i in range(m):
-            if not math.isfinite(y[i]):
-                code = 1
-        if code == 0:
-            for i in range(2 * N):
-                if abs(y[i]) > max_angle:
-                    code = 2
-        if code == 0:
-            for i in range(2 * N, 4 * N):
-                if abs(y[i]) > max_rate:
-                    code = 3
+        code = state_code(y, N, max_angle, max_rate)
         if code != 0:
             az = y[4 * N] if math.isfinite(y[4 * N]) else 0.0
             om = y[m - 1]   # the free rotor speed's Ω survives a blade reset

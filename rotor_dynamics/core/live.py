@@ -227,7 +227,6 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
     for a partial call. The steps are those of the whole call, so the parts give its numbers.
     """
     N = icfg[1]
-    m = y.size
     if t1 > t0:
         om0 = acfg[A_OMEGA]
         if acfg[A_FREE] == 0.0 and ST[S_OMEGA].size > 0:
@@ -264,18 +263,7 @@ def step(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, t0, t1, ST, VA, maxlen
         input_rows(ST, VA, maxlen, hold, has_rate, acfg, np.full(1, float(t1)), t1, U)
         u1 = U[0].copy()
         y = y.copy()
-    code = 0
-    for i in range(m):
-        if not math.isfinite(y[i]):
-            code = 1
-    if code == 0:
-        for i in range(2 * N):
-            if abs(y[i]) > acfg[A_MAX_ANGLE]:
-                code = 2
-    if code == 0:
-        for i in range(2 * N, 4 * N):
-            if abs(y[i]) > acfg[A_MAX_RATE]:
-                code = 3
+    code = K.state_code(y, N, acfg[A_MAX_ANGLE], acfg[A_MAX_RATE])
     return y, code, n, n, u1, pack(icfg, cfg, elem, t_alpha, t_mach, t_cl, t_cd, y, u1, acfg)
 
 
