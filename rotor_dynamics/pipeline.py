@@ -743,17 +743,14 @@ class Pipeline:
                 or (self.odom_frames is None and any(frames))):
             return None
         finite = np.all(np.isfinite(vel), axis=1)
-        names = np.asarray(frames, dtype=object)
-        world = names == ""
-        body = np.zeros(t.size, bool)
-        if self.odom_frames is not None:
-            world |= names == self.odom_frames[0]
-            body = ~world & (names == self.odom_frames[1])
+        sides = [self._wind_side(f) for f in frames]
+        world = np.array([sd == "world" for sd in sides], bool)
+        body = np.array([sd == "body" for sd in sides], bool)
         refused = finite & ~world & ~body
         self.health.dropped["wind"] += int(t.size - np.count_nonzero(finite))
         if refused.any():
             self.health.wind_refused_frame += int(np.count_nonzero(refused))
-            self.health.wind_last_refused = str(names[np.flatnonzero(refused)[-1]])
+            self.health.wind_last_refused = str(frames[int(np.flatnonzero(refused)[-1])])
         keep = finite & (world | body)
         if keep.any():
             rows = np.zeros((int(np.count_nonzero(keep)), 6))
@@ -765,15 +762,24 @@ class Pipeline:
             self.wind_last = ("world" if world[last] else "body", vel[last].copy())
         return int(t.size - np.count_nonzero(keep))
 
+    def _wind_side(self, frame: str) -> str | None:
+        """Return "world" (empty or the odometry's frame), "body" (its child) or None (refused)."""
+        if not frame or (self.odom_frames is not None and frame == self.odom_frames[0]):
+            return "world"
+        if self.odom_frames is not None and frame == self.odom_frames[1]:
+            return "body"
+        return None
+
     def _store_wind(self, t_ns: int, v: np.ndarray, frame: str) -> bool:
-        world = not frame or frame == self.odom_frames[0]
-        if not world and frame != self.odom_frames[1]:
+        side = self._wind_side(frame)
+        if side is None:
             self.health.wind_refused_frame += 1
             self.health.wind_last_refused = frame
             return False
+        world = side == "world"
         self.wind.add(t_ns, np.concatenate([v, np.zeros(3)]) if world
                       else np.concatenate([np.zeros(3), v]))
-        self.wind_last = ("world" if world else "body", v)
+        self.wind_last = (side, v)
         return True
 
     def add_imu(self, t_ns: int, angular, linear_acceleration) -> bool:
