@@ -117,10 +117,8 @@ def messages(draw, kind):
 U32_EXTREMES = [0, 1, 3, 5, 8, 2**31 - 1, 2**31, 2**32 - 1, 0x7FFFFFF8, 1 << 24]
 
 
-@st.composite
-def corrupted(draw, kind):
-    """Return a message's CDR bytes, then one or two corruptions (or none)."""
-    raw = bytearray(TS.serialize_cdr(draw(messages(kind)), ev.INPUT_TYPES[kind]))
+def _corrupt(draw, raw: bytearray) -> bytes:
+    """Return raw after none, one or two random corruptions (length fields, cuts, shifts)."""
     for _ in range(draw(st.integers(0, 2))):
         op = draw(st.sampled_from(["u32", "truncate", "trailing", "insert", "flip", "none"]))
         if op == "u32" and len(raw) >= 8:  # a length (or count) field made huge / past the end
@@ -144,6 +142,13 @@ def corrupted(draw, kind):
             pos = draw(st.integers(0, len(raw) - 1))
             raw[pos] ^= draw(st.integers(1, 255))
     return bytes(raw)
+
+
+@st.composite
+def corrupted(draw, kind):
+    """Return a message's CDR bytes, then one or two corruptions (or none)."""
+    return _corrupt(draw, bytearray(TS.serialize_cdr(draw(messages(kind)),
+                                                     ev.INPUT_TYPES[kind])))
 
 
 def reference(kind, raw):
@@ -197,27 +202,12 @@ def test_fast_path_is_rosbags_or_refuses(kind):
 
 @st.composite
 def wind_bytes(draw):
-    """Return the CDR bytes of a random Vector3Stamped, possibly corrupted (as `corrupted`)."""
+    """Return the CDR bytes of a random Vector3Stamped, possibly corrupted (`_corrupt`)."""
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
     f = draw(st.lists(floats, min_size=3, max_size=3))
     msg = T[ev.WIND_TYPE](header=Header(stamp=Time(sec=draw(secs), nanosec=draw(nsecs)),
                                         frame_id=draw(text)), vector=_v3(f))
-    raw = bytearray(TS.serialize_cdr(msg, ev.WIND_TYPE))
-    op = draw(st.sampled_from(["u32", "truncate", "trailing", "insert", "flip", "none", "none"]))
-    if op == "u32" and len(raw) >= 16:
-        pos = draw(st.sampled_from([12, 4, 8]))   # the frame_id length, or the stamp
-        raw[pos:pos + 4] = struct.pack("<I", draw(st.sampled_from(U32_EXTREMES)))
-    elif op == "truncate":
-        raw = raw[: draw(st.integers(0, len(raw)))]
-    elif op == "trailing":
-        raw += bytes(draw(st.lists(st.integers(0, 255), min_size=1, max_size=9)))
-    elif op == "insert":
-        pos = draw(st.integers(0, len(raw)))
-        raw[pos:pos] = bytes(draw(st.integers(1, 7)))
-    elif op == "flip" and raw:
-        pos = draw(st.integers(0, len(raw) - 1))
-        raw[pos] ^= draw(st.integers(1, 255))
-    return bytes(raw)
+    return _corrupt(draw, bytearray(TS.serialize_cdr(msg, ev.WIND_TYPE)))
 
 
 def test_wind_fast_path_is_rosbags_or_refuses():
