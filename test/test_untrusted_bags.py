@@ -168,6 +168,20 @@ def csv_rows(path: Path) -> list[str]:
     return path.read_text().splitlines()
 
 
+def cli_bad_and_clean(tmp_path: Path, bad, clean):
+    """Write both record lists, run the CLI on each; return (bad run, bad CSV, clean CSV)."""
+    write(tmp_path / "bad", bad)
+    write(tmp_path / "clean", clean)
+    res = run_cli(
+        [tmp_path / "bad", "-o", tmp_path / "o_bad", "--csv", tmp_path / "bad.csv", *FAST]
+    )
+    ok = run_cli(
+        [tmp_path / "clean", "-o", tmp_path / "o_clean", "--csv", tmp_path / "clean.csv", *FAST]
+    )
+    assert ok.returncode == 0, ok.stderr
+    return res, csv_rows(tmp_path / "bad.csv"), csv_rows(tmp_path / "clean.csv")
+
+
 # -- bogus stamps --------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "sec,nanosec", [(2**31 - 1, 0), (2**31 - 1, 999_999_999), (-(2**31), 0), (1, 0)]
@@ -185,28 +199,11 @@ def test_one_bogus_stamp_is_refused_and_changes_nothing(tmp_path, sec, nanosec):
     bad = list(recs)
     bad[j] = ("imu", recs[j][1], recs[j][2], make("imu", recs[j][1], sec=sec, nanosec=nanosec))
     clean = recs[:j] + recs[j + 1 :]
-    write(tmp_path / "bad", bad)
-    write(tmp_path / "clean", clean)
-    res = run_cli(
-        [tmp_path / "bad", "-o", tmp_path / "o_bad", "--csv", tmp_path / "bad.csv", *FAST]
-    )
+    res, rows_bad, rows_clean = cli_bad_and_clean(tmp_path, bad, clean)
     assert res.returncode == 0, res.stderr
     assert "skipped 1 non-finite/bad messages (bad stamps 1: imu 1)" in res.stderr, res.stderr
-    assert (
-        run_cli(
-            [
-                tmp_path / "clean",
-                "-o",
-                tmp_path / "o_clean",
-                "--csv",
-                tmp_path / "clean.csv",
-                *FAST,
-            ]
-        ).returncode
-        == 0
-    )
-    assert csv_rows(tmp_path / "bad.csv") == csv_rows(tmp_path / "clean.csv")
-    assert len(csv_rows(tmp_path / "bad.csv")) == 1 + len(grid(T0, T0 + NS))
+    assert rows_bad == rows_clean
+    assert len(rows_bad) == 1 + len(grid(T0, T0 + NS))
 
 
 def test_bogus_stamp_the_record_time_agrees_with_still_bounds_the_work(tmp_path):
@@ -222,26 +219,9 @@ def test_bogus_stamp_the_record_time_agrees_with_still_bounds_the_work(tmp_path)
     far = (2**31 - 1) * NS
     bad = recs[:j] + [("imu", far, far, make("imu", far))] + recs[j + 1 :]
     clean = recs[:j] + recs[j + 1 :]
-    write(tmp_path / "bad", bad)
-    write(tmp_path / "clean", clean)
-    res = run_cli(
-        [tmp_path / "bad", "-o", tmp_path / "o_bad", "--csv", tmp_path / "bad.csv", *FAST]
-    )
+    res, rows_bad, rows_clean = cli_bad_and_clean(tmp_path, bad, clean)
     assert res.returncode == 0, res.stderr
-    assert (
-        run_cli(
-            [
-                tmp_path / "clean",
-                "-o",
-                tmp_path / "o_clean",
-                "--csv",
-                tmp_path / "clean.csv",
-                *FAST,
-            ]
-        ).returncode
-        == 0
-    )
-    assert csv_rows(tmp_path / "bad.csv") == csv_rows(tmp_path / "clean.csv")
+    assert rows_bad == rows_clean
 
 
 def test_outlier_run_refused_but_time_base_changes_kept(tmp_path):
