@@ -381,29 +381,39 @@ def test_shipped_table_kernel_matches_numpy_reference():
     Kernel == numpy reference to 1e-12 with the shipped C81 (Mach-dependent table, 103 alphas
     by 11 Mach numbers), at 146 kt, so that elements reach past M 0.8.
     """
+    rotor = Rotor({'airfoil_table': SC1095, 'inflow_model': 'pitt_peters'})
+    for y, u in _kernel_equals_reference(rotor, np.random.default_rng(5), 75.0, 0.25):
+        ev = rotor.evaluate(y, u)
+        assert ev.mach.max() > 0.8 and ev.mach.min() < 0.3
+
+
+def _kernel_equals_reference(rotor, rng, speed, collective):
+    """Assert kernel == numpy reference at 5 random states of a forward flight.
+
+    Tolerance 1e-12 of max(|ref|, 1); flight at `speed` m/s. Return the (state, inputs) pairs.
+    """
     from rotor_dynamics.core.dynamics import Motion
     from rotor_dynamics.core.rotor import RotorInputs
 
-    rotor = Rotor({'airfoil_table': SC1095, 'inflow_model': 'pitt_peters'})
     rotor.hub_offset = np.array([0.4, 0.0, -1.7])
     N = rotor.N
-    rng = np.random.default_rng(5)
+    checked = []
     for _ in range(5):
         y = rotor.initial_state(azimuth=rng.uniform(0, 6.28))
         y[:N] = rng.uniform(-0.1, 0.1, N)
         y[2 * N : 3 * N] = rng.uniform(-1, 1, N)
         u = RotorInputs(
-            motion=Motion(velocity=np.array([75.0, 1.0, 2.0]), gravity=np.array([0.3, 0.0, 9.8])),
+            motion=Motion(velocity=np.array([speed, 1.0, 2.0]), gravity=np.array([0.3, 0.0, 9.8])),
             rotor_speed=27.0,
-            collective=0.25,
+            collective=collective,
             longitudinal_cyclic=-0.08,
         )
-        ev = rotor.evaluate(y, u)
-        assert ev.mach.max() > 0.8 and ev.mach.min() < 0.3
         ref = rotor.derivatives(y, u)
         dy, out, _ = rotor.fast_evaluate(y, rotor.input_vector(u))
         scale = np.maximum(np.abs(ref), 1.0)
-        assert np.all(np.abs(dy - ref) <= 1e-12 * scale)
+        assert np.all(np.abs(dy - ref) <= 1e-12 * scale), np.max(np.abs(dy - ref) / scale)
+        checked.append((y, u))
+    return checked
 
 
 def test_schema_rejects_nothing_new_for_tables():
@@ -429,9 +439,6 @@ def test_table_kernel_matches_numpy_on_both_grid_searches(tmp_path, uniform):
     table's alphas (-180, -97.3, -13.7, 0.4, 9.1, 41.3, 180) and Mach numbers (0.05, 0.33,
     0.71) lie on no common step, so neither grid is refined.
     """
-    from rotor_dynamics.core.dynamics import Motion
-    from rotor_dynamics.core.rotor import RotorInputs
-
     rng = np.random.default_rng(3)
     if uniform:
         mach, alpha = (
@@ -455,21 +462,6 @@ def test_table_kernel_matches_numpy_on_both_grid_searches(tmp_path, uniform):
     rotor = Rotor({'airfoil_table': str(path), 'inflow_model': 'pitt_peters', 'num_elements': 30})
     af = rotor.airfoil
     assert (af.alpha_step > 0.0) == uniform and (af.mach_step > 0.0) == uniform
-    rotor.hub_offset = np.array([0.4, 0.0, -1.7])
-    N = rotor.N
-    for _ in range(5):
-        y = rotor.initial_state(azimuth=rng.uniform(0, 6.28))
-        y[:N] = rng.uniform(-0.1, 0.1, N)
-        y[2 * N : 3 * N] = rng.uniform(-1, 1, N)
-        u = RotorInputs(
-            motion=Motion(velocity=np.array([61.7, 1.0, 2.0]), gravity=np.array([0.3, 0.0, 9.8])),
-            rotor_speed=27.0,
-            collective=0.3,
-            longitudinal_cyclic=-0.08,
-        )
-        ref = rotor.derivatives(y, u)
-        dy, out, _ = rotor.fast_evaluate(y, rotor.input_vector(u))
-        scale = np.maximum(np.abs(ref), 1.0)
-        assert np.all(np.abs(dy - ref) <= 1e-12 * scale), np.max(np.abs(dy - ref) / scale)
+    y, u = _kernel_equals_reference(rotor, rng, 61.7, 0.3)[-1]
     a = np.abs(np.angle(np.exp(1j * rotor.evaluate(y, u).alpha)))
     assert np.any(a > np.pi / 2)  # reverse flow: the alpha + pi branch of the table pass
