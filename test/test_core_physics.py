@@ -98,21 +98,23 @@ def _segment_T(mass: SegmentMass, body) -> np.ndarray:
     return 0.5 * (mass.m * dot(V0, V0) + 2.0 * mass.M * dot(V0, V1) + mass.I * dot(V1, V1))
 
 
-def jacobi_terms(rotor: Rotor, y: np.ndarray, theta: float, g: float):
+def jacobi_terms(rotor: Rotor, y: np.ndarray, theta, g: float, theta_d=0.0):
     """(T2, T0, V_spring, V_grav) per blade. Works for complex y (complex-step derivatives).
 
     The velocity is linear in (q̇, Ω): T2 comes from the kinematics with Ω = 0, T0 from the
-    kinematics with q̇ = 0 (no cross term is needed for h = T2 − T0 + V).
+    kinematics with q̇ = 0 (no cross term is needed for h = T2 − T0 + V). `theta` and
+    `theta_d` are the pitch and its rate, a number or one per blade (a pitch link's, for
+    test_pitch_link.py).
     """
     b, z, bd, zd, psi, _ = rotor.split(y)
     psik = psi + rotor.blade_offsets
     N = rotor.N
     zero = np.zeros(N)
-    q = dict(beta=b, zeta=z, theta=np.full(N, theta))
+    q = dict(beta=b, zeta=z, theta=zero + theta)
     qdd = dict(beta=zero, zeta=zero, theta=zero)
     P = rotor.props
     i2, o2 = chain(rotor.sequence, P.e, P.de, psik, 0.0, 0.0, q,
-                   dict(beta=bd, zeta=zd, theta=zero), qdd)
+                   dict(beta=bd, zeta=zd, theta=zero + theta_d), qdd)
     i0, o0 = chain(rotor.sequence, P.e, P.de, psik, OMEGA, 0.0, q,
                    dict(beta=zero, zeta=zero, theta=zero), qdd)
     T2 = _segment_T(P.inner, i2) + _segment_T(P.outer, o2)

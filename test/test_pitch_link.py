@@ -26,8 +26,9 @@ import pytest
 
 from oracles import lagrange
 from rotor_dynamics.core.dynamics import Motion
-from rotor_dynamics.core.kinematics import SEQUENCES, chain, cross, dot
+from rotor_dynamics.core.kinematics import SEQUENCES
 from rotor_dynamics.core.rotor import Rotor, RotorInputs
+from test_core_physics import jacobi_terms
 
 OMEGA = 27.0
 G = 9.80665
@@ -47,39 +48,17 @@ def _inputs():
                        collective=THETA0)
 
 
-def _segment_T(mass, body):
-    """½∫|V0 + ρV1|² dm with V = velocity + ρ ω × u, per blade."""
-    V0, V1 = body.velocity, cross(body.omega, body.span)
-    return 0.5 * (mass.m * dot(V0, V0) + 2.0 * mass.M * dot(V0, V1) + mass.I * dot(V1, V1))
-
-
 def _jacobi_terms(rotor, y):
     """(T2, T0, V_spring, V_gravity) per blade, with θ on the pitch link; complex-safe.
 
     θ = θ0 − K1 β − K2 ζ (C16, no cyclic) and θ̇ = −K1 β̇ − K2 ζ̇, so the relative velocity is
-    linear in q̇ at Ω = 0 (T2) and T0 is the kinematics with q̇ = 0.
+    linear in q̇ at Ω = 0 (T2) and T0 is the kinematics with q̇ = 0 (test_core_physics'
+    `jacobi_terms`, with this θ).
     """
-    b, z, bd, zd, psi, _ = rotor.split(y)
-    psik = psi + rotor.blade_offsets
-    zero = np.zeros(rotor.N)
-    fpl = rotor.sequence == "FPL"
-    theta = (THETA0 - VPO - K1 * b - K2 * z) if fpl else zero
-    theta_d = (-K1 * bd - K2 * zd) if fpl else zero
-    q = dict(beta=b, zeta=z, theta=theta)
-    qdd = dict(beta=zero, zeta=zero, theta=zero)
-    P = rotor.props
-    i2, o2 = chain(rotor.sequence, P.e, P.de, psik, 0.0, 0.0, q,
-                   dict(beta=bd, zeta=zd, theta=theta_d), qdd)
-    i0, o0 = chain(rotor.sequence, P.e, P.de, psik, OMEGA, 0.0, q,
-                   dict(beta=zero, zeta=zero, theta=zero), qdd)
-    T2 = _segment_T(P.inner, i2) + _segment_T(P.outer, o2)
-    T0 = _segment_T(P.inner, i0) + _segment_T(P.outer, o0)
-    K = rotor.restraints
-    V = 0.5 * K.K_beta * b**2 + 0.5 * K.K_zeta * z**2
-    gv = np.array([0.0, 0.0, G])[None, :]
-    Vg = -(P.inner.m * dot(gv, i0.origin) + P.inner.M * dot(gv, i0.span)
-           + P.outer.m * dot(gv, o0.origin) + P.outer.M * dot(gv, o0.span))
-    return T2, T0, V, Vg
+    b, z, bd, zd, _, _ = rotor.split(y)
+    if rotor.sequence != "FPL":
+        return jacobi_terms(rotor, y, 0.0, G)
+    return jacobi_terms(rotor, y, THETA0 - VPO - K1 * b - K2 * z, G, -K1 * bd - K2 * zd)
 
 
 def _jacobi(rotor, y):
