@@ -49,6 +49,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
@@ -69,6 +70,7 @@ DIAGNOSTICS_PERIOD = 1.0   # s, wall clock
 ERROR_HOLD = 5.0           # s, an integration error stays ERROR on /diagnostics this long
 WARN_THROTTLE = 5.0        # s, throttle for repeated input warnings
 INBOX_MAX = 10000          # queued input messages (a stalled timer must not grow memory forever)
+TAKE_MAX = 20              # rounds of taking waiting input messages in one callback
 # controls: best effort (receives from reliable and best-effort publishers), a deeper queue than
 # the sensors' 5 since commands may come in bursts.
 CONTROLS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -148,6 +150,37 @@ def plain_value(value: Any) -> Any:
     return value
 
 
+def _odom_payload(msg: Odometry) -> tuple:
+    q, p = msg.pose.pose.orientation, msg.pose.pose.position
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z), msg.header.frame_id,
+            msg.child_frame_id, (p.x, p.y, p.z))
+
+
+def _imu_payload(msg: Imu) -> tuple:
+    w, a = msg.angular_velocity, msg.linear_acceleration
+    return (w.x, w.y, w.z), (a.x, a.y, a.z)
+
+
+def _controls_payload(msg: JointState) -> tuple:
+    return list(msg.name), list(msg.position), list(msg.velocity), list(msg.effort)
+
+
+def _accel_payload(msg: AccelStamped) -> tuple:
+    a, w = msg.accel.linear, msg.accel.angular
+    return (a.x, a.y, a.z), (w.x, w.y, w.z)
+
+
+def _wind_payload(msg: Vector3Stamped) -> tuple:
+    v = msg.vector
+    return (v.x, v.y, v.z), msg.header.frame_id
+
+
+# the fields of each input message, as `Pipeline.add` takes them
+_PAYLOADS = {"odom": _odom_payload, "imu": _imu_payload, "controls": _controls_payload,
+             "accel": _accel_payload, "wind": _wind_payload}
+
+
 class RotorDynamicsNode(Node):
     """Articulated-rotor flap/lag node (see the module docstring and docs/node.md)."""
 
@@ -200,16 +233,17 @@ class RotorDynamicsNode(Node):
         # parameter file. Inputs default to best effort, which matches reliable and best-effort
         # publishers alike (PX4 / micro-ROS bridges publish controls best effort).
         overrides = QoSOverridingOptions(QOS_OVERRIDABLE)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data,
-                                 callback_group=sensors, qos_overriding_options=overrides)
-        self.create_subscription(Imu, "imu", self._on_imu, qos_profile_sensor_data,
-                                 callback_group=sensors, qos_overriding_options=overrides)
-        self.create_subscription(JointState, "controls", self._on_controls, CONTROLS_QOS,
-                                 callback_group=sensors, qos_overriding_options=overrides)
-        self.create_subscription(AccelStamped, "accel", self._on_accel, qos_profile_sensor_data,
-                                 callback_group=sensors, qos_overriding_options=overrides)
-        self.create_subscription(Vector3Stamped, "wind", self._on_wind, CONTROLS_QOS,
-                                 callback_group=sensors, qos_overriding_options=overrides)
+        # (kind, subscription) of every input: a callback also takes what waits on the others
+        self._input_subs = tuple(
+            (kind, self.create_subscription(msg_type, kind, callback, qos,
+                                            callback_group=sensors,
+                                            qos_overriding_options=overrides))
+            for kind, msg_type, callback, qos in (
+                ("odom", Odometry, self._on_odom, qos_profile_sensor_data),
+                ("imu", Imu, self._on_imu, qos_profile_sensor_data),
+                ("controls", JointState, self._on_controls, CONTROLS_QOS),
+                ("accel", AccelStamped, self._on_accel, qos_profile_sensor_data),
+                ("wind", Vector3Stamped, self._on_wind, CONTROLS_QOS)))
         self._wind_refused_seen = 0
         self.wrench_pub = self.create_publisher(WrenchStamped, "hub_wrench", 10,
                                                 qos_overriding_options=overrides)
@@ -245,6 +279,10 @@ class RotorDynamicsNode(Node):
         install, then cached) happens before the timer starts rather than at the first output.
         """
         scratch = Pipeline(values)
+        # one sample of the inputs, so that `advance` (the first instant) loads the compiled
+        # interpolation too: loading it from the cache took ~10-40 ms at the first real output
+        scratch.add("imu", 0, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        scratch.add("controls", 0, ([], [], [], []))
         scratch.advance_live(0)
         scratch.advance_live(NS // 100)   # the compiled live step (core.live)
 
@@ -339,11 +377,46 @@ class RotorDynamicsNode(Node):
             t = self.get_clock().now().nanoseconds
         return t
 
-    def _queue(self, kind: str, t_ns: int, *payload) -> None:
-        self._received[kind] += 1
+    def _on_input(self, kind: str, msg) -> None:
+        """Queue `msg` and the input messages waiting on the other topics, then trigger once.
+
+        A publisher's burst (controls, odometry, IMU of one instant) would otherwise cost one
+        executor cycle per message, each ~0.2 ms of rclpy's Python (building the wait set) before
+        the next callback starts: the messages already waiting on the input subscriptions are
+        taken here (`take_message`, as the executor would: per topic in arrival order) and
+        processed with this one. The executor then finds nothing on those topics.
+        """
         if not self.context.ok():
             return   # shutting down (Ctrl-C): nothing may be published any more
         now = self.get_clock().now().nanoseconds
+        self._accept(kind, msg, now)
+        for _ in range(TAKE_MAX):
+            took = False
+            for other, sub in self._input_subs:
+                try:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, False)
+                except InvalidHandle:
+                    continue   # destroyed while shutting down
+                if taken is not None:
+                    took = True
+                    self._accept(other, taken[0], now)
+            if not took:
+                break
+        try:
+            self._trigger(now)
+        except Exception as exc:  # noqa: BLE001 - report, keep the node alive
+            self._callback_failed("input trigger", exc)
+
+    def _accept(self, kind: str, msg, now: int) -> None:
+        """Convert one input message, screen its stamp and queue it; never raise."""
+        self._received[kind] += 1
+        try:
+            t_ns = self._stamp(kind, msg.header)
+            payload = _PAYLOADS[kind](msg)
+        except Exception as exc:  # noqa: BLE001
+            self._callback_failed(kind, exc)
+            return
         if not self._screen.admit(kind, t_ns, now):
             self.get_logger().warning(
                 f"{kind}: message dropped, header stamp {t_ns / NS:.3f} s is more than "
@@ -355,17 +428,13 @@ class RotorDynamicsNode(Node):
         if len(self._inbox) == self._inbox.maxlen:
             self._inbox_overflow += 1
         self._inbox.append((kind, t_ns, payload))
-        try:
-            self._trigger(kind, t_ns, now)
-        except Exception as exc:  # noqa: BLE001 - report, keep the node alive
-            self._callback_failed("input trigger", exc)
-
-    def _trigger(self, kind: str, t_ns: int, now: int) -> None:
-        """Process the output instants this message completes (see the module docstring)."""
         if kind not in UNGATED_INPUTS:
             if t_ns > self._newest.get(kind, -1):
                 self._newest[kind] = t_ns
             self._heard[kind] = now
+
+    def _trigger(self, now: int) -> None:
+        """Process the output instants the queued messages complete (see the module docstring)."""
         if not self._step_lock.acquire(blocking=False):
             return   # the timer is stepping; it drains the inbox and publishes these instants
         try:
@@ -410,47 +479,19 @@ class RotorDynamicsNode(Node):
         return min(active) if active else now
 
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            q, p = msg.pose.pose.orientation, msg.pose.pose.position
-            v = msg.twist.twist.linear
-            w = msg.twist.twist.angular
-            self._queue("odom", self._stamp("odom", msg.header),
-                        (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z),
-                        msg.header.frame_id, msg.child_frame_id, (p.x, p.y, p.z))
-        except Exception as exc:  # noqa: BLE001
-            self._callback_failed("odom", exc)
+        self._on_input("odom", msg)
 
     def _on_imu(self, msg: Imu) -> None:
-        try:
-            w = msg.angular_velocity
-            a = msg.linear_acceleration
-            self._queue("imu", self._stamp("imu", msg.header), (w.x, w.y, w.z), (a.x, a.y, a.z))
-        except Exception as exc:  # noqa: BLE001
-            self._callback_failed("imu", exc)
+        self._on_input("imu", msg)
 
     def _on_controls(self, msg: JointState) -> None:
-        try:
-            self._queue("controls", self._stamp("controls", msg.header),
-                        list(msg.name), list(msg.position), list(msg.velocity), list(msg.effort))
-        except Exception as exc:  # noqa: BLE001
-            self._callback_failed("controls", exc)
+        self._on_input("controls", msg)
 
     def _on_accel(self, msg: AccelStamped) -> None:
-        try:
-            a = msg.accel.linear
-            w = msg.accel.angular
-            self._queue("accel", self._stamp("accel", msg.header), (a.x, a.y, a.z),
-                        (w.x, w.y, w.z))
-        except Exception as exc:  # noqa: BLE001
-            self._callback_failed("accel", exc)
+        self._on_input("accel", msg)
 
     def _on_wind(self, msg: Vector3Stamped) -> None:
-        try:
-            v = msg.vector
-            self._queue("wind", self._stamp("wind", msg.header), (v.x, v.y, v.z),
-                        msg.header.frame_id)
-        except Exception as exc:  # noqa: BLE001
-            self._callback_failed("wind", exc)
+        self._on_input("wind", msg)
 
     def _callback_failed(self, kind: str, exc: Exception) -> None:
         self._callback_errors += 1
