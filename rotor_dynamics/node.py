@@ -388,25 +388,34 @@ class RotorDynamicsNode(Node):
         """
         if not self.context.ok():
             return   # shutting down (Ctrl-C): nothing may be published any more
-        now = self.get_clock().now().nanoseconds
+        now = self._now()
         self._accept(kind, msg, now)
+        # the topics heard from so far (a topic's first message comes through the executor); a
+        # second round only on those that had one waiting
+        subs = [ks for ks in self._input_subs if ks[0] in self._received]
         for _ in range(TAKE_MAX):
-            took = False
-            for other, sub in self._input_subs:
+            again = []
+            for other, sub in subs:
                 try:
                     with sub.handle:
                         taken = sub.handle.take_message(sub.msg_type, False)
                 except InvalidHandle:
                     continue   # destroyed while shutting down
                 if taken is not None:
-                    took = True
+                    again.append((other, sub))
                     self._accept(other, taken[0], now)
-            if not took:
+            if not again:
                 break
+            subs = again
         try:
             self._trigger(now)
         except Exception as exc:  # noqa: BLE001 - report, keep the node alive
             self._callback_failed("input trigger", exc)
+
+    def _now(self) -> int:
+        """Return the node's ROS time (ns); without /clock that is the system time itself."""
+        clock = self.get_clock()
+        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 
     def _accept(self, kind: str, msg, now: int) -> None:
         """Convert one input message, screen its stamp and queue it; never raise."""

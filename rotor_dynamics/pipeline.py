@@ -109,6 +109,7 @@ class Signal:
         self._bt: np.ndarray | None = None
         self._bv: np.ndarray | None = None
         self._s = self._e = 0
+        self._views: tuple | None = None   # (buffer, s, e, the views `held` returned for them)
         # the earliest stamp appended since `changed_from` was last reset to inf, -inf after any
         # other change (Pipeline.prepare_live: which integrated-ahead input rows still hold)
         self.changed_from = math.inf
@@ -180,6 +181,9 @@ class Signal:
         Rebuilt from the lists after anything else changed them.
         """
         bt, s, e = self._bt, self._s, self._e
+        views = self._views
+        if views is not None and views[0] is bt and views[1] == s and views[2] == e:
+            return views[3]   # nothing appended since (most signals, at most instants)
         if bt is None or e - s != len(self.stamps) or (e > s and bt[e - 1] != self.stamps[-1]):
             S = len(self.stamps)
             d = len(self.values[0]) if S else 1
@@ -190,7 +194,9 @@ class Signal:
                 bv[:S] = self.values
             self._bt, self._bv, self._s, self._e = bt, bv, 0, S
             s, e = 0, S
-        return bt[s:e], self._bv[s:e]
+        held = (bt[s:e], self._bv[s:e])
+        self._views = (bt, s, e, held)
+        return held
 
     def latest_stamp(self, limit_ns: int) -> int | None:
         i = int(np.searchsorted(self.stamps, limit_ns, side="right"))
@@ -267,6 +273,32 @@ class Output:
     # `Pipeline.advance_live`: the flat output (`core.live.P_*`) of which the arrays above are
     # views
     packed: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+
+class LiveOutput(Output):
+    """An `Output` over the packed vector of `advance_live` (`core.live.P_*`).
+
+    Its fields are views of `packed` (and floats from it), made when read: the node reads only
+    `packed`, `stamp_ns` and `names` on its per-instant path.
+    """
+
+    def __init__(self, stamp_ns: int, packed: np.ndarray, names: list[str]) -> None:
+        self.stamp_ns, self.packed, self._names, self.health = stamp_ns, packed, names, {}
+
+    def _at(self, at: int, n: int) -> np.ndarray:
+        return self.packed[at:at + n]
+
+    names = property(lambda self: list(self._names))
+    force = property(lambda self: self._at(live.P_FORCE, 3))
+    moment = property(lambda self: self._at(live.P_MOMENT, 3))
+    positions = property(lambda self: self._at(live.P_JOINTS, len(self._names)))
+    velocities = property(lambda self: self._at(live.P_JOINTS + len(self._names),
+                                                len(self._names)))
+    thrust = property(lambda self: float(self.packed[live.P_THRUST]))
+    torque = property(lambda self: float(self.packed[live.P_TORQUE]))
+    power = property(lambda self: float(self.packed[live.P_POWER]))
+    inflow = property(lambda self: self._at(live.P_INFLOW, 3))
+    coning = property(lambda self: float(self.packed[live.P_CONING]))
 
 
 @dataclass
@@ -357,13 +389,20 @@ def _joint_names(N: int) -> list[str]:
     return [f"blade_{k + 1}_{q}" for k in range(N) for q in ("flap", "lag", "pitch")] + ["rotor"]
 
 
-def _joint_map(names: Sequence[str]) -> tuple[list[tuple[int, int]], int | None, list[str]]:
+def _joint_map(names: Sequence[str]) -> tuple[tuple[tuple[int, int], ...], int | None,
+                                               tuple[str, ...]]:
     """Map a JointState's names to what they mean to `add_controls`.
 
     (message index, CONTROL_JOINTS index) of each control joint in message order (so a repeated
     name's last entry wins), the index of the last ROTOR_JOINT entry (or None), and the names not
-    recognised.
+    recognised. Cached: a publisher sends the same names in every message.
     """
+    return _joint_map_of(tuple(names))
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_map_of(names: tuple[str, ...]) -> tuple[tuple[tuple[int, int], ...], int | None,
+                                                    tuple[str, ...]]:
     controls, rotor, unknown = [], None, []
     for k, name in enumerate(names):
         if name in CONTROL_JOINTS:
@@ -372,7 +411,7 @@ def _joint_map(names: Sequence[str]) -> tuple[list[tuple[int, int]], int | None,
             rotor = k
         else:
             unknown.append(name)
-    return controls, rotor, unknown
+    return tuple(controls), rotor, tuple(unknown)
 
 
 def _no_inf(values) -> bool:
@@ -411,7 +450,12 @@ def position_rates(stamps: np.ndarray, positions: np.ndarray) -> np.ndarray:
     return r
 
 
-def _position_rate(stamps: Sequence[int], positions: Sequence[np.ndarray]) -> list[float]:
+def _floats(row) -> list:
+    """Return a row (array or list) as a list of Python floats."""
+    return row.tolist() if isinstance(row, np.ndarray) else row
+
+
+def _position_rate(stamps: Sequence[int], positions: Sequence) -> list[float]:
     """Return the newest sample's rate as `position_rates` does, in Python floats.
 
     `position_rates(stamps, positions)[-1]` for at most 3 samples (the controls message being
@@ -422,12 +466,12 @@ def _position_rate(stamps: Sequence[int], positions: Sequence[np.ndarray]) -> li
     M = len(stamps)
     if M < 2:
         return [0.0, 0.0, 0.0]
-    xb, xc = positions[-2].tolist(), positions[-1].tolist()
+    xb, xc = _floats(positions[-2]), _floats(positions[-1])
     hb = float(stamps[-1] - stamps[-2]) / NS
     sb = [(xc[i] - xb[i]) / hb for i in range(3)]
     if M < 3:
         return sb
-    xa = positions[-3].tolist()
+    xa = _floats(positions[-3])
     ha = float(stamps[-2] - stamps[-3]) / NS
     ratio = hb / ha
     if not (1.0 / RATE_SPACING_RATIO <= ratio <= RATE_SPACING_RATIO):
@@ -519,6 +563,14 @@ def outlying_stamps(stamps: np.ndarray, record: np.ndarray, half: int = 4) -> np
     tf, df = t.astype(float), d.astype(float)
     return ((np.abs(tf - centred_median(tf)) > MAX_STAMP_JUMP_NS)
             & (np.abs(df - centred_median(df)) > MAX_STAMP_JUMP_NS))
+
+
+def _norm(q) -> float:
+    """Euclidean norm of a short sequence, summed in order as `admissible`'s np.sum does."""
+    s = 0.0
+    for x in q:
+        s += x * x
+    return math.sqrt(s)
 
 
 def _finite(*arrays) -> bool:
@@ -678,12 +730,12 @@ class Pipeline:
         `ground_height` for the ground effect (DESIGN §8); a non-finite one is not kept.
         """
         if not self._admit("odom", t_ns, (_finite(orientation, linear, angular)
-                                          and np.linalg.norm(orientation) >= 1e-9)):
+                                          and _norm(orientation) >= 1e-9)):
             return False
-        self.odom_pose.add(t_ns, np.asarray(orientation, float))
-        self.odom_twist.add(t_ns, np.concatenate([linear, angular]).astype(float))
+        self.odom_pose.add(t_ns, np.array(orientation, float))
+        self.odom_twist.add(t_ns, np.array((*linear, *angular), float))
         if position is not None and _finite(position):
-            self.odom_position.add(t_ns, np.asarray(position, float).reshape(3))
+            self.odom_position.add(t_ns, np.array(position, float).reshape(3))
         if frame_id is not None:
             self.set_odometry_frames(frame_id, child_frame_id or "")
         return True
@@ -785,13 +837,13 @@ class Pipeline:
     def add_imu(self, t_ns: int, angular, linear_acceleration) -> bool:
         if not self._admit("imu", t_ns, _finite(angular, linear_acceleration)):
             return False
-        self.imu.add(t_ns, np.concatenate([linear_acceleration, angular]).astype(float))
+        self.imu.add(t_ns, np.array((*linear_acceleration, *angular), float))
         return True
 
     def add_accel(self, t_ns: int, linear, angular) -> bool:
         if not self._admit("accel", t_ns, _finite(linear, angular)):
             return False
-        self.accel.add(t_ns, np.concatenate([linear, angular]).astype(float))
+        self.accel.add(t_ns, np.array((*linear, *angular), float))
         return True
 
     def add_controls(self, t_ns: int, names: Sequence[str], positions: Sequence[float],
@@ -820,13 +872,15 @@ class Pipeline:
             return []
         self._maybe_rewind(t_ns)
         controls, rotor, unknown = _joint_map(names)
-        state = self._control_state.copy()
-        has_rate = self._control_has_rate.copy()
+        # Python floats for these few numbers (numpy's per-element cost is the larger one here);
+        # the same doubles go into the arrays
+        state = self._control_state.tolist()
+        has_rate = self._control_has_rate.tolist()
         for k, i in controls:
             if pos:
-                state[i] = pos[k]
+                state[i] = float(pos[k])
             if vel and not math.isnan(vel[k]):
-                state[3 + i] = vel[k]
+                state[3 + i] = float(vel[k])
                 has_rate[i] = True
             else:
                 has_rate[i] = False
@@ -837,19 +891,21 @@ class Pipeline:
         lo = max(0, j - 2)
         derived = _position_rate(st[lo:j] + [t_ns], self.controls.values[lo:j] + [state])
         rv = self.control_rates.values
-        rate = rv[j - 1].copy() if j and len(rv) >= j else np.zeros(3)
+        rate = rv[j - 1].tolist() if j and len(rv) >= j else [0.0, 0.0, 0.0]
         for _, i in controls:
             rate[i] = state[3 + i] if has_rate[i] else derived[i]
-        self._control_state, self._control_has_rate = state, has_rate
-        self.controls.add(t_ns, state.copy())
-        self._rate_flags.add(t_ns, has_rate.astype(float))
-        self.control_rates.add(t_ns, rate)
+        self._control_state = np.array(state)
+        self._control_has_rate = np.array(has_rate, bool)
+        self.controls.add(t_ns, self._control_state.copy())
+        self._rate_flags.add(t_ns, np.array(has_rate, float))
+        self.control_rates.add(t_ns, np.array(rate))
         if omega is not None:
             self.rotor_speed.add(t_ns, np.array([float(omega)]))
         if eff and rotor is not None and math.isfinite(eff[rotor]):
             self.drive_torque.add(t_ns, np.array([float(eff[rotor])]))
-        self.health.unknown_joints.update(unknown)
-        return unknown
+        if unknown:
+            self.health.unknown_joints.update(unknown)
+        return list(unknown)
 
     def add(self, kind: str, t_ns: int, payload: tuple) -> tuple[bool, list[str]]:
         """Feed one message by kind; return (accepted, unknown joint names).
@@ -1294,10 +1350,10 @@ class Pipeline:
         (acfg, maxlen, hold, joint names) of `core.live.step` for the current parameters,
         rebuilt when the parameters, the frame or the rotor object change.
         """
-        key = (self.params, self.frame, self.rotor)
         cached = getattr(self, "_live_cache", None)
-        if cached is not None and all(a is b for a, b in zip(key, cached[0])):
+        if cached is not None and self._same_config(cached[0]):
             return cached[1]
+        key = (self.params, self.frame, self.rotor)
         p, F = self.params, self.frame
         a = np.zeros(live.NA)
         a[live.A_G] = p["gravity"]
@@ -1324,16 +1380,13 @@ class Pipeline:
         self._live_cache = (key, config)
         return config
 
+    def _same_config(self, key: tuple) -> bool:
+        """Whether `key` (params, frame, rotor) names the current objects."""
+        return key[0] is self.params and key[1] is self.frame and key[2] is self.rotor
+
     def _unpack(self, t_ns: int, P: np.ndarray, names: list[str]) -> Output:
         """Return the `Output` whose arrays are views of the packed vector P (`core.live.P_*`)."""
-        j = len(names)
-        return Output(stamp_ns=t_ns, force=P[live.P_FORCE:live.P_FORCE + 3],
-                      moment=P[live.P_MOMENT:live.P_MOMENT + 3], names=list(names),
-                      positions=P[live.P_JOINTS:live.P_JOINTS + j],
-                      velocities=P[live.P_JOINTS + j:live.P_JOINTS + 2 * j],
-                      thrust=float(P[live.P_THRUST]), torque=float(P[live.P_TORQUE]),
-                      power=float(P[live.P_POWER]), inflow=P[live.P_INFLOW:live.P_INFLOW + 3],
-                      coning=float(P[live.P_CONING]), packed=P)
+        return LiveOutput(t_ns, P, names)
 
     def prepare_live(self, t_ns: int) -> None:
         """Integrate toward the coming output instant t_ns as far as the held inputs fix it.
@@ -1387,15 +1440,14 @@ class Pipeline:
             sg.changed_from, sg.appended = math.inf, 0
         # (instant, state it started from, state after m1 steps, m1, horizon, newest per signal,
         #  room per signal, has-rate flags, configuration key)
-        self._ahead = (t_ns, self._y, y, m1, horizon, newest, room, self._control_has_rate.copy(),
-                       self._live_cache[0]) if m1 > 0 else None
+        self._ahead = (t_ns, self._y, y, m1, horizon, newest, room,
+                       self._control_has_rate.tolist(), self._live_cache[0]) if m1 > 0 else None
 
     def _ahead_valid(self, a: tuple) -> bool:
         """Whether the integrated-ahead steps `a` (see `prepare_live`) still hold."""
         _, y_from, _, _, horizon, newest, room, flags, key = a
         if (y_from is not self._y or self.t_ns is None or self._settle
-                or not np.array_equal(flags, self._control_has_rate)
-                or not all(x is y for x, y in zip(key, (self.params, self.frame, self.rotor)))):
+                or flags != self._control_has_rate.tolist() or not self._same_config(key)):
             return False
         for sg, t_new, free in zip(self._live_signals(), newest, room):
             changed = sg.changed_from
