@@ -68,9 +68,6 @@ def main(argv=None) -> int:
     ap.add_argument("--floor", action="store_true",
                     help="measure bench/latency_floor_node.py (same trigger rule, no physics) "
                          "instead of the node")
-    ap.add_argument("--plain-floor", action="store_true",
-                    help="the floor node without taking the other topics' waiting messages in a "
-                         "callback (one executor cycle per message, the floor measured before)")
     ap.add_argument("--compare", type=int, default=0, metavar="ROUNDS",
                     help="measure the node and the floor node side by side, alternating, ROUNDS "
                          "times each (--duration s per measurement), and print what the node adds "
@@ -162,9 +159,7 @@ def measure(args, floor: bool) -> dict | None:
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
     launched = time.monotonic()
-    env = dict(os.environ, LATENCY_FLOOR_PLAIN="1" if args.plain_floor else "0")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env=env)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -10,7 +10,6 @@ handling and its other outputs cost; this node's own figure is what Python rclpy
 """
 from __future__ import annotations
 
-import os
 import sys
 
 NS = 1_000_000_000
@@ -35,25 +34,13 @@ def main() -> int:
             self.next_t: int | None = None
             self.msg = WrenchStamped()
             self.pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
-            self.take = os.environ.get("LATENCY_FLOOR_PLAIN", "") != "1"
-            self.subs = []
             for kind, typ, qos in (("odom", Odometry, qos_profile_sensor_data),
                                    ("imu", Imu, qos_profile_sensor_data),
                                    ("controls", JointState, 10)):
-                sub = self.create_subscription(typ, kind, lambda m, k=kind: self.on_input(k, m),
-                                               qos)
-                self.subs.append((kind, sub))
+                self.create_subscription(typ, kind, lambda m, k=kind: self.on_input(k, m), qos)
 
         def on_input(self, kind: str, msg) -> None:
             self.newest[kind] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
-            while self.take:
-                taken = [(k, sub.handle.take_message(sub.msg_type, False))
-                         for k, sub in self.subs]
-                taken = [(k, m[0]) for k, m in taken if m is not None]
-                if not taken:
-                    break
-                for k, m in taken:
-                    self.newest[k] = m.header.stamp.sec * NS + m.header.stamp.nanosec
             if len(self.newest) < 3:
                 return
             complete = min(self.newest.values())

@@ -49,7 +49,6 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
@@ -70,7 +69,6 @@ DIAGNOSTICS_PERIOD = 1.0   # s, wall clock
 ERROR_HOLD = 5.0           # s, an integration error stays ERROR on /diagnostics this long
 WARN_THROTTLE = 5.0        # s, throttle for repeated input warnings
 INBOX_MAX = 10000          # queued input messages (a stalled timer must not grow memory forever)
-TAKE_MAX = 20              # rounds of taking waiting input messages in one callback
 # controls: best effort (receives from reliable and best-effort publishers), a deeper queue than
 # the sensors' 5 since commands may come in bursts.
 CONTROLS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -233,17 +231,14 @@ class RotorDynamicsNode(Node):
         # parameter file. Inputs default to best effort, which matches reliable and best-effort
         # publishers alike (PX4 / micro-ROS bridges publish controls best effort).
         overrides = QoSOverridingOptions(QOS_OVERRIDABLE)
-        # (kind, subscription) of every input: a callback also takes what waits on the others
-        self._input_subs = tuple(
-            (kind, self.create_subscription(msg_type, kind, callback, qos,
-                                            callback_group=sensors,
-                                            qos_overriding_options=overrides))
-            for kind, msg_type, callback, qos in (
+        for kind, msg_type, callback, qos in (
                 ("odom", Odometry, self._on_odom, qos_profile_sensor_data),
                 ("imu", Imu, self._on_imu, qos_profile_sensor_data),
                 ("controls", JointState, self._on_controls, CONTROLS_QOS),
                 ("accel", AccelStamped, self._on_accel, qos_profile_sensor_data),
-                ("wind", Vector3Stamped, self._on_wind, CONTROLS_QOS)))
+                ("wind", Vector3Stamped, self._on_wind, CONTROLS_QOS)):
+            self.create_subscription(msg_type, kind, callback, qos, callback_group=sensors,
+                                     qos_overriding_options=overrides)
         self._wind_refused_seen = 0
         self.wrench_pub = self.create_publisher(WrenchStamped, "hub_wrench", 10,
                                                 qos_overriding_options=overrides)
@@ -378,35 +373,11 @@ class RotorDynamicsNode(Node):
         return t
 
     def _on_input(self, kind: str, msg) -> None:
-        """Queue `msg` and the input messages waiting on the other topics, then trigger once.
-
-        A publisher's burst (controls, odometry, IMU of one instant) would otherwise cost one
-        executor cycle per message, each ~0.2 ms of rclpy's Python (building the wait set) before
-        the next callback starts: the messages already waiting on the input subscriptions are
-        taken here (`take_message`, as the executor would: per topic in arrival order) and
-        processed with this one. The executor then finds nothing on those topics.
-        """
+        """Queue one input message and process what it completes (never raises)."""
         if not self.context.ok():
             return   # shutting down (Ctrl-C): nothing may be published any more
         now = self._now()
         self._accept(kind, msg, now)
-        # the topics heard from so far (a topic's first message comes through the executor); a
-        # second round only on those that had one waiting
-        subs = [ks for ks in self._input_subs if ks[0] in self._received]
-        for _ in range(TAKE_MAX):
-            again = []
-            for other, sub in subs:
-                try:
-                    with sub.handle:
-                        taken = sub.handle.take_message(sub.msg_type, False)
-                except InvalidHandle:
-                    continue   # destroyed while shutting down
-                if taken is not None:
-                    again.append((other, sub))
-                    self._accept(other, taken[0], now)
-            if not again:
-                break
-            subs = again
         try:
             self._trigger(now)
         except Exception as exc:  # noqa: BLE001 - report, keep the node alive
