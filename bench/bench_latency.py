@@ -68,6 +68,9 @@ def main(argv=None) -> int:
     ap.add_argument("--floor", action="store_true",
                     help="measure bench/latency_floor_node.py (same trigger rule, no physics) "
                          "instead of the node")
+    ap.add_argument("--raw-floor", action="store_true",
+                    help="the floor node with raw subscriptions, as the node's, reading only the "
+                         "stamps (the floor of a node that does not deserialize its inputs)")
     ap.add_argument("--compare", type=int, default=0, metavar="ROUNDS",
                     help="measure the node and the floor node side by side, alternating, ROUNDS "
                          "times each (--duration s per measurement), and print what the node adds "
@@ -159,7 +162,9 @@ def measure(args, floor: bool) -> dict | None:
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
     launched = time.monotonic()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    env = dict(os.environ, LATENCY_FLOOR_RAW="1" if args.raw_floor else "0")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=env)
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

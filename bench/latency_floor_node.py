@@ -7,12 +7,18 @@ instant t_k is published once odom, imu and controls have each delivered a messa
 WrenchStamped stamped t_k on `hub_wrench`. bench_latency.py measures it with the definition it
 applies to the real node, so the difference between the two is what the rotor model, its input
 handling and its other outputs cost; this node's own figure is what Python rclpy and DDS cost.
+
+LATENCY_FLOOR_RAW=1 (bench_latency.py --raw-floor) subscribes raw, as the node does, and reads
+only the stamp from the CDR bytes: the floor of a node that does not deserialize its inputs.
 """
 from __future__ import annotations
 
+import os
+import struct
 import sys
 
 NS = 1_000_000_000
+STAMP = struct.Struct("<iI")
 
 
 def main() -> int:
@@ -34,13 +40,19 @@ def main() -> int:
             self.next_t: int | None = None
             self.msg = WrenchStamped()
             self.pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
+            raw = os.environ.get("LATENCY_FLOOR_RAW", "") == "1"
             for kind, typ, qos in (("odom", Odometry, qos_profile_sensor_data),
                                    ("imu", Imu, qos_profile_sensor_data),
                                    ("controls", JointState, 10)):
-                self.create_subscription(typ, kind, lambda m, k=kind: self.on_input(k, m), qos)
+                self.create_subscription(typ, kind, lambda m, k=kind: self.on_input(k, m), qos,
+                                         raw=raw)
 
         def on_input(self, kind: str, msg) -> None:
-            self.newest[kind] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+            if isinstance(msg, bytes):   # header.stamp after the 4-byte CDR encapsulation
+                sec, nanosec = STAMP.unpack_from(msg, 4)
+                self.newest[kind] = sec * NS + nanosec
+            else:
+                self.newest[kind] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
             if len(self.newest) < 3:
                 return
             complete = min(self.newest.values())

@@ -6,7 +6,8 @@ straight from little-endian CDR bytes, vectorized per layout with numpy (`_decod
 rosbags' deserializer for anything unusual; `pkg/Type` schema names read as `pkg/msg/Type`
 (`canonical_type`). Writing: `/hub_wrench` and `/blade_states` filled into CDR templates with
 numpy (checked against rosbags' own bytes), under a temporary name moved into place when complete
-(`_Staging`, `check_outputs`). Nothing here imports rclpy.
+(`_Staging`, `check_outputs`). The node reads its raw subscriptions with the same direct reads
+(`live_payload`). Nothing here imports rclpy.
 """
 from __future__ import annotations
 
@@ -387,6 +388,35 @@ def _wind_fast(raw) -> tuple[int, tuple[float, float, float], str]:
     pos = _align(pos, 8)
     _end_ok(raw, pos + 24)
     return t, struct.unpack_from("<3d", raw, pos), frame
+
+
+def _string_at(raw, pos: int) -> tuple[str, int]:
+    """Return the CDR string at `pos` (aligned already) and the position after it."""
+    end = _string_end(raw, pos)
+    return bytes(raw[pos + 4:end - 1]).decode(), end
+
+
+def live_payload(kind: str, raw) -> tuple[int, tuple]:
+    """Return (stamp ns, payload) of one serialized input message, as the node's callbacks take it.
+
+    The node subscribes with `raw=True` and reads the fields with the direct reads above instead
+    of rclpy's deserialization into Python objects: (stamp ns, the fields of `Pipeline.add` for
+    `kind`), odometry with its frame ids and position, wind with its frame id. `CdrRefused` for
+    anything these do not read exactly as rclpy would (the node then deserializes the message).
+    """
+    if kind == "wind":
+        t, v, frame = _wind_fast(raw)
+        return t, (v, frame)
+    t, _, fields, names = _parse(kind, raw)
+    vals = [struct.unpack_from(f"<{n}d", raw, off) for off, n in fields]
+    if kind == "odom":
+        frame, end = _string_at(raw, 12)
+        child, _ = _string_at(raw, _align(end, 4))
+        q, v, w, position = vals
+        return t, (q, v, w, frame, child, position)
+    if names is not None:
+        return t, (names, list(vals[0]), list(vals[1]), list(vals[2]))
+    return t, tuple(vals)
 
 
 def _wind_decode(msg) -> tuple[int, tuple[float, float, float], str]:

@@ -55,11 +55,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions, QoSPolicyKind
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
 from .core.live import P_FINITE, P_FORCE, P_JOINTS, P_MOMENT
+from .bagio import CdrRefused, live_payload
 from .pipeline import MAX_STAMP_JUMP_NS, NS, Pipeline, StampScreen, grid_index, grid_time
 from .urdf import build_urdf
 
@@ -174,7 +176,10 @@ def _wind_payload(msg: Vector3Stamped) -> tuple:
     return (v.x, v.y, v.z), msg.header.frame_id
 
 
-# the fields of each input message, as `Pipeline.add` takes them
+# the input message types, and the fields of each as `Pipeline.add` takes them (for the messages
+# `bagio.live_payload` refuses)
+INPUT_MESSAGES = {"odom": Odometry, "imu": Imu, "controls": JointState, "accel": AccelStamped,
+                  "wind": Vector3Stamped}
 _PAYLOADS = {"odom": _odom_payload, "imu": _imu_payload, "controls": _controls_payload,
              "accel": _accel_payload, "wind": _wind_payload}
 
@@ -200,6 +205,7 @@ class RotorDynamicsNode(Node):
         self._next_key: tuple | None = None     # (_t_last, rate) of the cached _next_t
         self._next_t = 0
         self.triggered = 0                      # output instants processed by the input trigger
+        self.typed_reads = 0                    # input messages the direct CDR read refused
 
         for p in SCHEMA:
             default = list(p.default) if isinstance(p.default, list) else p.default
@@ -238,7 +244,7 @@ class RotorDynamicsNode(Node):
                 ("accel", AccelStamped, self._on_accel, qos_profile_sensor_data),
                 ("wind", Vector3Stamped, self._on_wind, CONTROLS_QOS)):
             self.create_subscription(msg_type, kind, callback, qos, callback_group=sensors,
-                                     qos_overriding_options=overrides)
+                                     qos_overriding_options=overrides, raw=True)
         self._wind_refused_seen = 0
         self.wrench_pub = self.create_publisher(WrenchStamped, "hub_wrench", 10,
                                                 qos_overriding_options=overrides)
@@ -362,8 +368,7 @@ class RotorDynamicsNode(Node):
             self.description_pub.publish(String(data=text))
 
     # -- inputs: convert and queue, never raise ---------------------------------------------
-    def _stamp(self, kind: str, header) -> int:
-        t = stamp_to_ns(header.stamp)
+    def _stamp(self, kind: str, t: int) -> int:
         if t == 0:   # an unstamped message: use the receive time rather than the epoch
             if kind not in self._warned_unstamped:
                 self._warned_unstamped.add(kind)
@@ -388,12 +393,23 @@ class RotorDynamicsNode(Node):
         clock = self.get_clock()
         return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 
-    def _accept(self, kind: str, msg, now: int) -> None:
-        """Convert one input message, screen its stamp and queue it; never raise."""
+    def _accept(self, kind: str, raw: bytes, now: int) -> None:
+        """Read one serialized input message, screen its stamp and queue it; never raise.
+
+        The fields are read straight from the CDR bytes (`bagio.live_payload`, the evaluator's
+        reads; a fraction of the cost of rclpy's deserialization into Python objects on every
+        message); anything those reads do not take (big-endian data, odd strings) is
+        deserialized by rclpy and read from the message.
+        """
         self._received[kind] += 1
         try:
-            t_ns = self._stamp(kind, msg.header)
-            payload = _PAYLOADS[kind](msg)
+            try:
+                t_ns, payload = live_payload(kind, raw)
+            except CdrRefused:
+                self.typed_reads += 1
+                msg = deserialize_message(raw, INPUT_MESSAGES[kind])
+                t_ns, payload = stamp_to_ns(msg.header.stamp), _PAYLOADS[kind](msg)
+            t_ns = self._stamp(kind, t_ns)
         except Exception as exc:  # noqa: BLE001
             self._callback_failed(kind, exc)
             return
@@ -458,20 +474,21 @@ class RotorDynamicsNode(Node):
         active = [self._newest[k] for k, h in self._heard.items() if now - h <= timeout]
         return min(active) if active else now
 
-    def _on_odom(self, msg: Odometry) -> None:
-        self._on_input("odom", msg)
+    # the subscriptions are raw (serialized CDR bytes; see `_accept`)
+    def _on_odom(self, raw: bytes) -> None:
+        self._on_input("odom", raw)
 
-    def _on_imu(self, msg: Imu) -> None:
-        self._on_input("imu", msg)
+    def _on_imu(self, raw: bytes) -> None:
+        self._on_input("imu", raw)
 
-    def _on_controls(self, msg: JointState) -> None:
-        self._on_input("controls", msg)
+    def _on_controls(self, raw: bytes) -> None:
+        self._on_input("controls", raw)
 
-    def _on_accel(self, msg: AccelStamped) -> None:
-        self._on_input("accel", msg)
+    def _on_accel(self, raw: bytes) -> None:
+        self._on_input("accel", raw)
 
-    def _on_wind(self, msg: Vector3Stamped) -> None:
-        self._on_input("wind", msg)
+    def _on_wind(self, raw: bytes) -> None:
+        self._on_input("wind", raw)
 
     def _callback_failed(self, kind: str, exc: Exception) -> None:
         self._callback_errors += 1

@@ -221,6 +221,19 @@ def test_exploding_state_resets_and_reports_error(rig):
     assert finite_wrenches(ok) and ok[-1].wrench.force.z > 0.0
 
 
+def test_inputs_are_read_from_the_wire_bytes(rig):
+    """The raw subscriptions' direct CDR read takes every message of a flight.
+
+    The typed rclpy fallback reads none (bagio.live_payload; test_live_payload.py holds its
+    numbers to rclpy's), and the rotor still flies on those inputs.
+    """
+    ws = rig.fly(T0, 0.3)
+    node = rig.node
+    assert node.typed_reads == 0
+    assert sum(node._received[k] for k in ("odom", "imu", "controls")) > 30
+    assert finite_wrenches(ws) and ws[-1].wrench.force.z > 0.0
+
+
 def test_callbacks_never_raise(rig):
     node = rig.node
     for cb in (node._on_odom, node._on_imu, node._on_controls, node._on_accel):
