@@ -604,7 +604,7 @@ def _cdr_string(text: str, pos: int) -> tuple[bytes, int]:
     return pad + _U32.pack(len(b)) + b, _align(pos, 4) + 4 + len(b)
 
 
-def _templates(frame_id: str, names: list[str], m: int):
+def output_templates(frame_id: str, names: list[str], m: int):
     """Return the CDR templates of /hub_wrench and /blade_states with the offsets of their numbers.
 
     They come as (bytes, structured dtype) per type; numbers go in through the dtype's fields.
@@ -656,7 +656,7 @@ def _serialize_all(res, frame_id: str, ts) -> tuple[list[bytes], list[bytes]] | 
     if B == 0 or sec.min() < 0 or sec.max() > 2**31 - 1:
         return None
     m = res.positions.shape[1]
-    (wb, wdt), (jb, jdt) = _templates(frame_id, list(res.names), m)
+    (wb, wdt), (jb, jdt) = output_templates(frame_id, list(res.names), m)
     W = np.frombuffer(bytearray(wb * B), dtype=wdt)
     W["sec"], W["nsec"] = sec, nsec
     W["w"][:, :3], W["w"][:, 3:] = res.force, res.moment

@@ -39,7 +39,7 @@ from .bagio import (  # noqa: F401 - names of rotor_dynamics.evaluate that calle
     ArrayStream, _write_messages, read_side_inputs, read_streams, WIND_TYPE, DEFAULT_TOPICS,
     INPUT_TYPES, KIND_ORDER, NS, STATES_TYPE, WRENCH_TYPE, CdrRefused, EvalError, Inputs, Progress,
     _Staging, _bag_order_messages, _decode, _decode_stream, _fast, _messages, _names, _one_line,
-    _open_reader, _parse, _serialize_all, _templates, _typestore, _write_bag, canonical_type,
+    _open_reader, _parse, _serialize_all, output_templates, _typestore, _write_bag, canonical_type,
     check_namespace, check_outputs, read_inputs, stamp_ns, topic_name)
 
 PROG = "rotor-dynamics-eval"

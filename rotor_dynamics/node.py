@@ -37,6 +37,7 @@ from __future__ import annotations
 import array
 import collections
 import signal
+import struct
 import threading
 import time
 from typing import Any
@@ -61,7 +62,7 @@ from std_msgs.msg import String
 
 from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
 from .core.live import P_FINITE, P_FORCE, P_JOINTS, P_MOMENT
-from .bagio import CdrRefused, live_payload
+from .bagio import CdrRefused, live_payload, output_templates
 from .pipeline import MAX_STAMP_JUMP_NS, NS, Pipeline, StampScreen, grid_index, grid_time
 from .urdf import build_urdf
 
@@ -87,6 +88,7 @@ REQUIRED_INPUTS = ("odom", "controls")
 # changes slowly; waiting for it would delay hub_wrench by up to an output period (docs/node.md).
 UNGATED_INPUTS = ("wind",)
 FLOAT_MAX = 1.7976931348623157e308
+_STAMP = struct.Struct("<iI")   # builtin_interfaces/Time after the CDR encapsulation header
 
 _PARAM_TYPES = {
     "double": Parameter.Type.DOUBLE,
@@ -254,12 +256,10 @@ class RotorDynamicsNode(Node):
         self.description_pub = None
         self._description = None
         self._publish_description()
-        self._wrench_msg = WrenchStamped()
-        self._wrench_force = self._wrench_msg.wrench.force
-        self._wrench_torque = self._wrench_msg.wrench.torque
-        self._wrench_frame: str | None = None   # header.frame_id last set on _wrench_msg
-        self._states_msg = JointState()
-        self._states_names: list[str] | None = None   # name last set on _states_msg
+        # the CDR templates of the two outputs, for this (hub_frame_id, joint names): see _publish
+        self._out_key: tuple | None = None
+        self._wrench_buf = self._states_buf = bytearray()
+        self._out_at = (0, 0, 0)
 
         self._rate = self.pipeline.params["publish_rate"]
         self.timer = self.create_timer(1.0 / self._rate, self._on_timer)
@@ -606,32 +606,30 @@ class RotorDynamicsNode(Node):
             self.get_logger().error("integration: non-finite output not published",
                                     throttle_duration_sec=WARN_THROTTLE)
             return
-        # hub_wrench first (the latency-critical output), blade_states after; both messages are
-        # reused (publish serializes them at once), and fields that rarely change (frame id,
-        # joint names) are set only when they do: every rclpy field assignment is type-checked.
-        w = self._wrench_msg
-        sec, nanosec = divmod(out.stamp_ns, NS)
-        stamp = w.header.stamp
-        stamp.sec, stamp.nanosec = sec, nanosec
+        # hub_wrench first (the latency-critical output), blade_states after, both published as
+        # CDR bytes filled into templates (`bagio.output_templates`, the evaluator's, rebuilt when
+        # the frame id or the joint names change): rclpy's conversion of a message object costs
+        # ~0.03 ms more per message on this path. Subscribers get ordinary typed messages.
+        names = out.names
         frame_id = self.pipeline.params["hub_frame_id"]
-        if frame_id != self._wrench_frame:
-            w.header.frame_id = self._wrench_frame = frame_id
-        fx, fy, fz, mx, my, mz = P[P_FORCE:P_MOMENT + 3].tolist()
-        force, torque = self._wrench_force, self._wrench_torque
-        force.x, force.y, force.z = fx, fy, fz
-        torque.x, torque.y, torque.z = mx, my, mz
-        self.wrench_pub.publish(w)
-        js = self._states_msg
-        stamp = js.header.stamp
-        stamp.sec, stamp.nanosec = sec, nanosec
-        if out.names != self._states_names:
-            self._states_names = list(out.names)
-            js.name = list(out.names)
-        j = len(out.names)
-        # the same doubles, as array.array (the type rclpy takes without a per-element check)
-        js.position = array.array("d", P[P_JOINTS:P_JOINTS + j].tobytes())
-        js.velocity = array.array("d", P[P_JOINTS + j:P_JOINTS + 2 * j].tobytes())
-        self.states_pub.publish(js)
+        if (frame_id, names) != self._out_key:
+            self._out_key = (frame_id, names)
+            (wb, wdt), (jb, jdt) = output_templates(frame_id, names, len(names))
+            self._wrench_buf, self._states_buf = bytearray(wb), bytearray(jb)
+            self._out_at = (wdt.fields["w"][1], jdt.fields["p"][1], jdt.fields["v"][1])
+        sec, nanosec = divmod(out.stamp_ns, NS)
+        at_w, at_p, at_v = self._out_at
+        j = len(names)
+        w = self._wrench_buf
+        _STAMP.pack_into(w, 4, sec, nanosec)
+        w[at_w:at_w + 48] = P[P_FORCE:P_MOMENT + 3].astype("<f8", copy=False).tobytes()
+        self.wrench_pub.publish(bytes(w))
+        js = self._states_buf
+        _STAMP.pack_into(js, 4, sec, nanosec)
+        js[at_p:at_p + 8 * j] = P[P_JOINTS:P_JOINTS + j].astype("<f8", copy=False).tobytes()
+        js[at_v:at_v + 8 * j] = P[P_JOINTS + j:P_JOINTS + 2 * j].astype("<f8",
+                                                                        copy=False).tobytes()
+        self.states_pub.publish(bytes(js))
         self.published += 1
         self._last_output = out
 
