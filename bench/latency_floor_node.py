@@ -8,8 +8,9 @@ WrenchStamped stamped t_k on `hub_wrench`. bench_latency.py measures it with the
 applies to the real node, so the difference between the two is what the rotor model, its input
 handling and its other outputs cost; this node's own figure is what Python rclpy and DDS cost.
 
-LATENCY_FLOOR_RAW=1 (bench_latency.py --raw-floor) subscribes raw, as the node does, and reads
-only the stamp from the CDR bytes: the floor of a node that does not deserialize its inputs.
+LATENCY_FLOOR_RAW=1 (bench_latency.py --raw-floor) subscribes raw and publishes CDR bytes, as the
+node does, and reads only the stamps: the floor of a node that neither deserializes its inputs
+nor converts its output from a message object.
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ def main() -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu, JointState
 
     class FloorNode(Node):
@@ -41,6 +43,7 @@ def main() -> int:
             self.msg = WrenchStamped()
             self.pub = self.create_publisher(WrenchStamped, "hub_wrench", 10)
             raw = os.environ.get("LATENCY_FLOOR_RAW", "") == "1"
+            self.raw = bytearray(serialize_message(self.msg)) if raw else None
             for kind, typ, qos in (("odom", Odometry, qos_profile_sensor_data),
                                    ("imu", Imu, qos_profile_sensor_data),
                                    ("controls", JointState, 10)):
@@ -59,8 +62,13 @@ def main() -> int:
             if self.next_t is None:
                 self.next_t = (complete // self.period + 1) * self.period
             while self.next_t <= complete:
-                self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.next_t, NS)
-                self.pub.publish(self.msg)
+                if self.raw is not None:
+                    STAMP.pack_into(self.raw, 4, *divmod(self.next_t, NS))
+                    self.pub.publish(bytes(self.raw))
+                else:
+                    self.msg.header.stamp.sec, self.msg.header.stamp.nanosec = divmod(self.next_t,
+                                                                                      NS)
+                    self.pub.publish(self.msg)
                 self.next_t += self.period
 
     rclpy.init(args=sys.argv)

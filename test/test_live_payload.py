@@ -1,5 +1,6 @@
-"""The node's raw-subscription read (`bagio.live_payload`) against rclpy's own deserialization.
+"""The node's raw CDR input and output against rclpy's own typesupport.
 
+Inputs (`bagio.live_payload`, the node's raw subscriptions):
 Truth: rclpy's C typesupport (`rclpy.serialization.deserialize_message`, what the executor
 uses for a typed subscription), followed by the node's typed field reads (`node._PAYLOADS`).
 The bytes are the wire's: each message is published by an rclpy publisher and taken raw from a
@@ -10,7 +11,10 @@ for bit, the same fields, or refuses with `CdrRefused` (the node then deserializ
 It may refuse only what it documents: a nanosec >= 2**31. Big-endian data is refused, and so is
 a truncated message.
 
-(`rclpy.serialization.serialize_message` is not used to make the bytes: it leaves 8 bytes of
+Outputs (`bagio.output_templates`, the bytes the node publishes): they deserialize with rclpy as
+the messages with the same stamp, frame id, joint names and doubles, bit for bit.
+
+(`rclpy.serialization.serialize_message` is not used to make the input bytes: it leaves 8 bytes of
 uninitialised memory after a message that ends in an empty sequence, e.g. the usual JointState
 with no efforts, which the wire does not carry and rosbags' deserializer refuses too.)
 """
@@ -159,3 +163,38 @@ def test_refuses_big_endian_and_truncated(wire, kind):
     with pytest.raises(CdrRefused):
         live_payload(kind, raw[:len(raw) // 2])            # cut in the middle
     assert np.isfinite(live_payload(kind, raw)[0])
+
+
+@SETTINGS
+@given(frame=frames, names=st.lists(st.text(min_size=0, max_size=12), min_size=0, max_size=13),
+       values=st.lists(floats, min_size=1, max_size=12), stamp=st.tuples(
+           st.integers(0, 2**31 - 1), st.integers(0, 999_999_999)))
+def test_output_templates_deserialize_as_rclpy_reads_them(frame, names, values, stamp):
+    """Truth: rclpy's typesupport reading the node's published bytes (`bagio.output_templates`).
+
+    The hub_wrench and blade_states bytes the node publishes, for any frame id and joint names
+    (lengths that shift every later field's alignment) and any doubles, deserialize as the
+    WrenchStamped and JointState with that stamp, frame id, names and the same doubles bit for
+    bit (blade_states has an empty frame id and no efforts).
+    """
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+
+    from rotor_dynamics.bagio import output_templates
+    m = len(names)
+    v = list(itertools.islice(itertools.cycle(values), 6 + 2 * m))
+    (wb, wdt), (jb, jdt) = output_templates(frame, names, m)
+    W = np.frombuffer(bytearray(wb), dtype=wdt)
+    W["sec"], W["nsec"], W["w"][0] = stamp[0], stamp[1], v[:6]
+    J = np.frombuffer(bytearray(jb), dtype=jdt)
+    J["sec"], J["nsec"] = stamp
+    J["p"][0], J["v"][0] = v[6:6 + m], v[6 + m:]
+    w = deserialize_message(W.tobytes(), WrenchStamped)
+    js = deserialize_message(J.tobytes(), JointState)
+    f, t = w.wrench.force, w.wrench.torque
+    assert (w.header.stamp.sec, w.header.stamp.nanosec, w.header.frame_id) == (*stamp, frame)
+    assert _bits([f.x, f.y, f.z, t.x, t.y, t.z]) == _bits(v[:6])
+    assert (js.header.stamp.sec, js.header.stamp.nanosec, js.header.frame_id) == (*stamp, "")
+    assert list(js.name) == names and len(js.effort) == 0
+    assert _bits(list(js.position)) == _bits(v[6:6 + m])
+    assert _bits(list(js.velocity)) == _bits(v[6 + m:])
