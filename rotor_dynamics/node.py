@@ -3,9 +3,11 @@
 A thin adapter around `rotor_dynamics.pipeline.Pipeline`, the input-to-step pipeline shared with
 the offline evaluator:
 
-- Subscription callbacks convert a message to plain numbers (header stamp in integer ns) and
-  queue it; when no step is running they also feed the queue into the pipeline (inputs only,
-  in arrival order, as a step would), so the step that completes an instant adds one message,
+- Subscription callbacks (raw subscriptions: the fields are read from the CDR bytes by
+  `bagio.live_payload`, rclpy deserializes only what that refuses) convert a message to plain
+  numbers (header stamp in integer ns) and queue it; when no step is running they also feed
+  the queue into the pipeline (inputs only, in arrival order, as a step would), so the step
+  that completes an instant adds one message,
   and integrate toward the next instant as far as the inputs held fix it
   (`Pipeline.prepare_live`: the same steps and numbers), so that step has only its last RK4
   steps left. They never publish and never raise. A header stamp far (> MAX_STAMP_JUMP_NS, 2 s)
@@ -16,7 +18,8 @@ the offline evaluator:
   t_k = k / publish_rate (integer ns, `pipeline.grid_time`) that is <= now and after the last
   processed one: `pipeline.advance_live(t_k)` (input rows, RK4, state check and the packed output
   in one compiled call, `core.live`; the numbers of `pipeline.advance`), then `hub_wrench` and
-  `blade_states` stamped t_k, filled from the packed vector into reused messages. A
+  `blade_states` stamped t_k, filled from the packed vector into CDR templates and published as
+  bytes (`bagio.output_templates`). A
   backlog of more than `MAX_PENDING` instants (a clock jump, or a machine too slow for real time)
   is skipped to the latest instant and counted. The offline evaluator uses the same grid, so a
   bag replayed with `/clock` gives the same numbers live and offline.
