@@ -4,7 +4,8 @@
     .venv/bin/python bench/bench_latency.py [--rate 200] [--controls-rate HZ] [--duration 10]
                                             [--params-file config/uh60.yaml]
                                             [--set publish_rate=50 ...]
-                                            [--floor | --compare ROUNDS]
+                                            [--floor | --compare ROUNDS [--both-floors]]
+                                            [--raw-floor]
 
 Starts the node as a separate process exactly as a user would (the venv's `rotor_dynamics_node`
 with `--ros-args --params-file ...`), publishes `odom` and `imu` at --rate Hz (sensor-data QoS)
@@ -71,6 +72,8 @@ def main(argv=None) -> int:
     ap.add_argument("--raw-floor", action="store_true",
                     help="the floor node with raw subscriptions, as the node's, reading only the "
                          "stamps (the floor of a node that does not deserialize its inputs)")
+    ap.add_argument("--both-floors", action="store_true",
+                    help="with --compare: measure the typed and the raw floor in every round")
     ap.add_argument("--compare", type=int, default=0, metavar="ROUNDS",
                     help="measure the node and the floor node side by side, alternating, ROUNDS "
                          "times each (--duration s per measurement), and print what the node adds "
@@ -81,7 +84,7 @@ def main(argv=None) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.compare > 0:
         return compare(args)
-    m = measure(args, args.floor)
+    m = measure(args, args.floor, args.raw_floor)
     if m is None:
         return 1
     report(args, m)
@@ -112,35 +115,42 @@ def compare(args) -> int:
     The node goes first in odd rounds, the floor in even ones, so a load that drifts during the
     run weighs on both alike. Prints the input-to-output latencies of each pooled over its
     rounds, and the node's excess over the floor: p50 and p99 differences and ratios of the
-    pooled figures, and the median over rounds of the per-round differences.
+    pooled figures, and the median over rounds of the per-round differences. --both-floors
+    measures the typed and the raw floor in every round (the order rotating), and prints the
+    node's excess over each.
     """
-    pooled: dict[bool, list] = {False: [], True: []}
-    per_round: dict[bool, list] = {False: [], True: []}
+    if args.both_floors:
+        kinds = [("node ", False, False), ("floor", True, False), ("raw floor", True, True)]
+    else:
+        kinds = [("node ", False, False), ("floor", True, args.raw_floor)]
+    pooled: dict[str, list] = {k[0]: [] for k in kinds}
+    per_round: dict[str, list] = {k[0]: [] for k in kinds}
     for r in range(args.compare):
-        for floor in ((False, True) if r % 2 == 0 else (True, False)):
-            m = measure(args, floor)
+        for name, floor, raw in kinds[r % len(kinds):] + kinds[:r % len(kinds)]:
+            m = measure(args, floor, raw)
             if m is None:
                 return 1
-            name = "floor" if floor else "node "
             print(f"round {r + 1} {name}: input-to-output {stats(m['comp'])}   "
                   f"output {m['rate']:.1f} Hz, "
                   f"load {os.getloadavg()[0]:.2f}", flush=True)
-            pooled[floor].append(m["comp"])
-            per_round[floor].append((np.percentile(m["comp"], 50), np.percentile(m["comp"], 99)))
-    node, floor = np.concatenate(pooled[False]), np.concatenate(pooled[True])
+            pooled[name].append(m["comp"])
+            per_round[name].append((np.percentile(m["comp"], 50), np.percentile(m["comp"], 99)))
+    node = np.concatenate(pooled["node "])
     print(f"node  (pooled): {stats(node)}")
-    print(f"floor (pooled): {stats(floor)}")
-    n50, n99, f50, f99 = (np.percentile(node, 50), np.percentile(node, 99),
-                          np.percentile(floor, 50), np.percentile(floor, 99))
-    d = np.array(per_round[False]) - np.array(per_round[True])
-    print(f"node - floor  : p50 {n50 - f50:+.2f} ms (x{n50 / f50:.2f}), "
-          f"p99 {n99 - f99:+.2f} ms (x{n99 / f99:.2f}); "
-          f"median of the {args.compare} per-round differences: p50 {np.median(d[:, 0]):+.2f} ms, "
-          f"p99 {np.median(d[:, 1]):+.2f} ms")
+    n50, n99 = np.percentile(node, 50), np.percentile(node, 99)
+    for name, _, _ in kinds[1:]:
+        floor = np.concatenate(pooled[name])
+        print(f"{name:5s} (pooled): {stats(floor)}")
+        f50, f99 = np.percentile(floor, 50), np.percentile(floor, 99)
+        d = np.array(per_round["node "]) - np.array(per_round[name])
+        print(f"node - {name}: p50 {n50 - f50:+.2f} ms (x{n50 / f50:.2f}), "
+              f"p99 {n99 - f99:+.2f} ms (x{n99 / f99:.2f}); median of the {args.compare} "
+              f"per-round differences: p50 {np.median(d[:, 0]):+.2f} ms, "
+              f"p99 {np.median(d[:, 1]):+.2f} ms")
     return 0
 
 
-def measure(args, floor: bool) -> dict | None:
+def measure(args, floor: bool, raw: bool = False) -> dict | None:
     """Start the node (or the floor node), feed it for --warmup + --duration s, stop it.
 
     Returns the latencies (ms) and rates of the measured span, or None if it never published.
@@ -162,7 +172,7 @@ def measure(args, floor: bool) -> dict | None:
     for s in args.set:
         cmd += ["-p", s.replace("=", ":=", 1)]
     launched = time.monotonic()
-    env = dict(os.environ, LATENCY_FLOOR_RAW="1" if args.raw_floor else "0")
+    env = dict(os.environ, LATENCY_FLOOR_RAW="1" if raw else "0")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env)
 
