@@ -234,6 +234,33 @@ def test_inputs_are_read_from_the_wire_bytes(rig):
     assert finite_wrenches(ws) and ws[-1].wrench.force.z > 0.0
 
 
+def test_big_endian_input_is_read_by_rclpy(rig):
+    """A message the direct CDR read refuses (big-endian) is deserialized by rclpy instead.
+
+    Truth: the values rosbags serialized big-endian arrive in the pipeline unchanged.
+    """
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    Vector3 = T["geometry_msgs/msg/Vector3"]
+    msg = T["sensor_msgs/msg/Imu"](
+        header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=7, nanosec=5),
+                                        frame_id="imu_link"),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        orientation_covariance=np.zeros(9), angular_velocity=Vector3(x=0.1, y=-0.2, z=0.3),
+        angular_velocity_covariance=np.zeros(9),
+        linear_acceleration=Vector3(x=1.5, y=-2.5, z=9.75),
+        linear_acceleration_covariance=np.zeros(9))
+    raw = bytes(ts.serialize_cdr(msg, "sensor_msgs/msg/Imu", little_endian=False))
+    node = rig.node
+    node._on_imu(raw)
+    assert node.typed_reads == 1 and node._callback_errors == 0
+    node._drain_inbox()
+    imu = node.pipeline.imu
+    assert imu.stamps[-1] == 7 * NS + 5
+    assert imu.values[-1].tolist() == [1.5, -2.5, 9.75, 0.1, -0.2, 0.3]   # f, then ω
+
+
 def test_callbacks_never_raise(rig):
     node = rig.node
     for cb in (node._on_odom, node._on_imu, node._on_controls, node._on_accel):
