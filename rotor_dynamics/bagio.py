@@ -426,6 +426,22 @@ def _wind_decode(msg) -> tuple[int, tuple[float, float, float], str]:
             str(msg.header.frame_id))
 
 
+def message_payload(kind: str, msg) -> tuple[int, tuple]:
+    """Return (stamp ns, payload) of a deserialized input message, as `live_payload` does.
+
+    `_decode` and `_wind_decode` (rosbags' and rclpy's messages have the same fields), with the
+    odometry's frame ids: the node's reading of a message that `live_payload` refuses.
+    """
+    if kind == "wind":
+        t, v, frame = _wind_decode(msg)
+        return t, (v, frame)
+    t, payload = _decode(kind, msg)
+    if kind == "odom":
+        q, v, w, position = payload
+        return t, (q, v, w, msg.header.frame_id, msg.child_frame_id, position)
+    return t, payload
+
+
 def _decode_raw(kind: str, raws: list, bag_t: list, deserialize, summary, direct: bool = True):
     """Decode one kind's messages in recording order.
 

@@ -65,7 +65,7 @@ from std_msgs.msg import String
 
 from .core.schema import BY_NAME, SCHEMA, ParameterError, validate
 from .core.live import P_FINITE, P_FORCE, P_JOINTS, P_MOMENT
-from .bagio import CdrRefused, live_payload, output_templates
+from .bagio import CdrRefused, live_payload, message_payload, output_templates
 from .pipeline import MAX_STAMP_JUMP_NS, NS, Pipeline, StampScreen, grid_index, grid_time
 from .urdf import build_urdf
 
@@ -100,17 +100,6 @@ _PARAM_TYPES = {
     "bool": Parameter.Type.BOOL,
     "double_array": Parameter.Type.DOUBLE_ARRAY,
 }
-
-
-def stamp_to_ns(stamp) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds."""
-    return int(stamp.sec) * NS + int(stamp.nanosec)
-
-
-def ns_to_stamp(t_ns: int, stamp) -> Any:
-    """Fill a builtin_interfaces/Time from integer nanoseconds (t_ns >= 0)."""
-    stamp.sec, stamp.nanosec = divmod(int(t_ns), NS)
-    return stamp
 
 
 def descriptor_for(p) -> ParameterDescriptor:
@@ -155,38 +144,9 @@ def plain_value(value: Any) -> Any:
     return value
 
 
-def _odom_payload(msg: Odometry) -> tuple:
-    q, p = msg.pose.pose.orientation, msg.pose.pose.position
-    v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    return ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z), msg.header.frame_id,
-            msg.child_frame_id, (p.x, p.y, p.z))
-
-
-def _imu_payload(msg: Imu) -> tuple:
-    w, a = msg.angular_velocity, msg.linear_acceleration
-    return (w.x, w.y, w.z), (a.x, a.y, a.z)
-
-
-def _controls_payload(msg: JointState) -> tuple:
-    return list(msg.name), list(msg.position), list(msg.velocity), list(msg.effort)
-
-
-def _accel_payload(msg: AccelStamped) -> tuple:
-    a, w = msg.accel.linear, msg.accel.angular
-    return (a.x, a.y, a.z), (w.x, w.y, w.z)
-
-
-def _wind_payload(msg: Vector3Stamped) -> tuple:
-    v = msg.vector
-    return (v.x, v.y, v.z), msg.header.frame_id
-
-
-# the input message types, and the fields of each as `Pipeline.add` takes them (for the messages
-# `bagio.live_payload` refuses)
+# the input message types (for the messages `bagio.live_payload` refuses)
 INPUT_MESSAGES = {"odom": Odometry, "imu": Imu, "controls": JointState, "accel": AccelStamped,
                   "wind": Vector3Stamped}
-_PAYLOADS = {"odom": _odom_payload, "imu": _imu_payload, "controls": _controls_payload,
-             "accel": _accel_payload, "wind": _wind_payload}
 
 
 class RotorDynamicsNode(Node):
@@ -410,8 +370,8 @@ class RotorDynamicsNode(Node):
                 t_ns, payload = live_payload(kind, raw)
             except CdrRefused:
                 self.typed_reads += 1
-                msg = deserialize_message(raw, INPUT_MESSAGES[kind])
-                t_ns, payload = stamp_to_ns(msg.header.stamp), _PAYLOADS[kind](msg)
+                t_ns, payload = message_payload(kind,
+                                                deserialize_message(raw, INPUT_MESSAGES[kind]))
             t_ns = self._stamp(kind, t_ns)
         except Exception as exc:  # noqa: BLE001
             self._callback_failed(kind, exc)

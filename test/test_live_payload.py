@@ -2,7 +2,8 @@
 
 Inputs (`bagio.live_payload`, the node's raw subscriptions):
 Truth: rclpy's C typesupport (`rclpy.serialization.deserialize_message`, what the executor
-uses for a typed subscription), followed by the node's typed field reads (`node._PAYLOADS`).
+uses for a typed subscription), followed by plain attribute reads of the message
+(`bagio.message_payload`, the node's fallback).
 The bytes are the wire's: each message is published by an rclpy publisher and taken raw from a
 subscription, as the node takes it. For messages with random contents (NaN, ±Inf and subnormal
 numbers, zero, negative and extreme stamps, empty, long and non-ASCII frame ids, 0-6 joints with
@@ -36,8 +37,8 @@ from rclpy.serialization import deserialize_message
 
 from node_support import unique_ns
 
-from rotor_dynamics.bagio import CdrRefused, live_payload
-from rotor_dynamics.node import _PAYLOADS, INPUT_MESSAGES, stamp_to_ns
+from rotor_dynamics.bagio import CdrRefused, live_payload, message_payload
+from rotor_dynamics.node import INPUT_MESSAGES
 
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=150,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -91,10 +92,6 @@ def _message(kind: str, stamp, frame: str, child: str, values: list[float], join
     return msg
 
 
-def _typed(kind: str, msg) -> tuple[int, tuple]:
-    return stamp_to_ns(msg.header.stamp), _PAYLOADS[kind](msg)
-
-
 class Wire:
     """An rclpy publisher and a raw subscription per input kind, in a context of their own."""
 
@@ -143,7 +140,7 @@ def wire():
 def test_live_payload_equals_rclpy(wire, kind, stamp, frame, child, values, joints, lengths):
     msg = _message(kind, stamp, frame, child, values, joints, lengths)
     raw = wire.send(kind, msg)
-    want = _typed(kind, deserialize_message(raw, INPUT_MESSAGES[kind]))
+    want = message_payload(kind, deserialize_message(raw, INPUT_MESSAGES[kind]))
     try:
         got = live_payload(kind, raw)
     except CdrRefused:
