@@ -83,6 +83,24 @@ def _feed(pipelines, rng, t_ns, topics):
             assert pl.add(kind, t_ns, payload)[0]
 
 
+def _case(name):
+    """Return (parameters, topics) of CASES[name]: the schema defaults with the case's values."""
+    over, topics = CASES[name]
+    p = defaults()
+    p.update(over)
+    return p, topics
+
+
+def _fed_pipeline(name, seed, samples):
+    """Return a pipeline of case `name` fed `samples` instants 5 ms apart, and its generator."""
+    p, topics = _case(name)
+    pl = Pipeline(p)
+    rng = np.random.default_rng(seed)
+    for j in range(samples):
+        _feed((pl,), rng, T0 + j * NS // 200, topics)
+    return pl, rng
+
+
 def _scale_close(actual, reference, what, rtol=1e-12):
     """|actual - reference| <= rtol · (largest |reference| component of the quantity)."""
     actual, reference = np.atleast_1d(actual), np.atleast_1d(reference)
@@ -106,9 +124,7 @@ def test_advance_live_equals_advance(name):
     in any assembly branch, a wrong packed slot or interleaving, or a different step count
     would be off by O(1).
     """
-    over, topics = CASES[name]
-    p = defaults()
-    p.update(over)
+    p, topics = _case(name)
     ref, fast = Pipeline(p), Pipeline(p)
     rng = np.random.default_rng(list(CASES).index(name))
     fallbacks = []
@@ -141,13 +157,7 @@ def test_input_rows_equal_input_table(name):
     products (round-off ~1e-16); any misplaced column, sign, interpolation index or held slope
     would show as O(1) differences.
     """
-    over, topics = CASES[name]
-    p = defaults()
-    p.update(over)
-    pl = Pipeline(p)
-    rng = np.random.default_rng(3)
-    for j in range(30):
-        _feed((pl,), rng, T0 + j * NS // 200, topics)
+    pl, rng = _fed_pipeline(name, 3, 30)
     acfg, maxlen, hold, _ = pl._live_config()
     ST, VA = zip(*[sg.held() for sg in pl._live_signals()])
     # the last limit is after every sample: held values, stale slopes
@@ -173,13 +183,7 @@ def test_pack_equals_output(name):
     coning) agrees to 1e-12 of each quantity's scale: the same evaluation and the same
     operations but for the 3x3 output products, so only round-off (~1e-16) separates them.
     """
-    over, topics = CASES[name]
-    p = defaults()
-    p.update(over)
-    pl = Pipeline(p)
-    rng = np.random.default_rng(17)
-    for j in range(8):
-        _feed((pl,), rng, T0 + j * NS // 200, topics)
+    pl, rng = _fed_pipeline(name, 17, 8)
     acfg = pl._live_config()[0]
     rotor = pl.rotor
     u = pl.input_table(np.array([T0 + 6 * NS // 200]), T0 + 7 * NS // 200)[0]
@@ -346,9 +350,7 @@ def test_prepared_steps_give_the_same_numbers(name):
     has-rate flags, a parameter change. Checks that the prepared work is used in the ordinary
     case, so the test compares something.
     """
-    over, topics = CASES[name]
-    p = defaults()
-    p.update(over)
+    p, topics = _case(name)
     plain, ahead = Pipeline(p), Pipeline(p)
     rng = np.random.default_rng(40 + list(CASES).index(name))
     used = []
